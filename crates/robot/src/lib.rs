@@ -1,1 +1,15 @@
-//! robot
+//! The planar 3R robot of SPEC §1: its description file, forward and inverse kinematics,
+//! Jacobians and rigid-body dynamics.
+//!
+//! Every formula is written once, generic over [`Scalar`]: `f64` for values, `num-dual`
+//! numbers for exact derivatives, [`Interval`] for sound enclosures over boxes of states.
+
+pub mod config;
+pub mod interval;
+pub mod model;
+pub mod scalar;
+
+pub use config::{ConfigError, RobotSpec};
+pub use interval::Interval;
+pub use model::{DOF, IkError, Mat3, Planar3, Vec3, mat_vec, solve3};
+pub use scalar::Scalar;

@@ -1,0 +1,110 @@
+//! What a library entry holds.
+
+use serde::{Deserialize, Serialize};
+
+/// A task-space boundary state (x, y, phi, xdot, ydot, phidot).
+pub type BoundaryState = [f64; 6];
+
+/// Which running cost the OCP minimised (SPEC §3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum CostKind {
+    /// |tau - G(q)|^2: the effort beyond holding the arm against gravity (the default).
+    EffortAboveGravity,
+    /// |tau|^2.
+    Effort,
+}
+
+/// The optimal control problem an entry solves.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Problem {
+    /// Start state at t = 0.
+    pub start: BoundaryState,
+    /// End state at t = tf.
+    pub end: BoundaryState,
+    /// Motion time tf (s); with `time_weight` the initial value of a free tf.
+    pub tf: f64,
+    /// Running cost.
+    pub cost: CostKind,
+    /// Number of collocation intervals N.
+    pub intervals: usize,
+    /// Free final time with cost weight w (J + w tf) when set; fixed tf when `None`.
+    pub time_weight: Option<f64>,
+}
+
+/// The optimal trajectory at the collocation nodes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Trajectory {
+    /// Node times t_0 = 0 < ... < t_N = tf.
+    pub t: Vec<f64>,
+    /// Task-space positions x_j = (x, y, phi).
+    pub x: Vec<[f64; 3]>,
+    /// Task-space velocities xdot_j.
+    pub xd: Vec<[f64; 3]>,
+    /// Task-space accelerations from the dynamics at the nodes, f(x_j, u_j).
+    pub xdd: Vec<[f64; 3]>,
+    /// Joint torques u_j.
+    pub tau: Vec<[f64; 3]>,
+}
+
+/// What the online stage needs precomputed on one interval [t_j, t_j+1] of the optimal grid
+/// (the paper does this offline, §IV).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IntervalSummary {
+    /// sup over the interval of |xdot_o| per component of the position Hermite.
+    pub xd_sup: [f64; 3],
+    /// sup over the interval of |xddot_o| per component of the position Hermite.
+    pub xdd_sup: [f64; 3],
+    /// A sound lower enclosure of q over the interval.
+    pub q_lo: [f64; 3],
+    /// A sound upper enclosure of q over the interval.
+    pub q_hi: [f64; 3],
+}
+
+/// Solver statistics that are reproducible (wall times are printed, never stored, so that a
+/// bake is byte-identical whatever the thread count).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolveRecord {
+    /// Final solver status, in words.
+    pub status: String,
+    /// SQP iterations.
+    pub sqp_iterations: u32,
+    /// Total QP (interior-point) iterations.
+    pub qp_iterations: u32,
+    /// Objective value.
+    pub objective: f64,
+    /// Largest defect or boundary residual (max norm).
+    pub max_defect: f64,
+    /// KKT stationarity residual, relative.
+    pub kkt_residual: f64,
+}
+
+/// Whether an entry was solved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum EntryStatus {
+    /// Converged to SPEC §3's tolerances.
+    Solved,
+    /// Did not converge; the reason in words.
+    Failed {
+        /// Why.
+        reason: String,
+    },
+}
+
+/// One baked OCP and its solution.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Entry {
+    /// Name from the batch spec.
+    pub name: String,
+    /// The problem.
+    pub problem: Problem,
+    /// Hash of the problem and robot, for `--resume`.
+    pub problem_hash: [u8; 32],
+    /// Solved or failed.
+    pub status: EntryStatus,
+    /// Solver statistics.
+    pub solve: SolveRecord,
+    /// The trajectory (present when solved).
+    pub trajectory: Option<Trajectory>,
+    /// Per-interval precomputation, one per interval of `trajectory` (empty when failed).
+    pub intervals: Vec<IntervalSummary>,
+}
