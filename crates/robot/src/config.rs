@@ -119,7 +119,10 @@ impl RobotSpec {
                 "this robot model is a planar 3R arm: give exactly three [[link]] tables",
             ));
         }
-        let positive = [("gravity", self.gravity), ("friction_smoothing", self.friction_smoothing)];
+        let positive = [
+            ("gravity", self.gravity),
+            ("friction_smoothing", self.friction_smoothing),
+        ];
         for (k, v) in positive {
             if !(v.is_finite() && v > 0.0) {
                 return Err(bad(k.into(), v, "must be a finite number > 0"));
@@ -139,7 +142,11 @@ impl RobotSpec {
             for (k, v, strict) in fields {
                 let ok = v.is_finite() && if strict { v > 0.0 } else { v >= 0.0 };
                 if !ok {
-                    let want = if strict { "must be a finite number > 0" } else { "must be a finite number >= 0" };
+                    let want = if strict {
+                        "must be a finite number > 0"
+                    } else {
+                        "must be a finite number >= 0"
+                    };
                     return Err(bad(format!("link[{i}].{k}"), v, want));
                 }
             }
@@ -154,7 +161,11 @@ impl RobotSpec {
         let w = &self.workspace;
         let pi = std::f64::consts::PI;
         if !(w.q2_min.is_finite() && w.q2_min > 0.0 && w.q2_min < pi) {
-            return Err(bad("workspace.q2_min".into(), w.q2_min, "must lie in (0, pi), the elbow branch"));
+            return Err(bad(
+                "workspace.q2_min".into(),
+                w.q2_min,
+                "must lie in (0, pi), the elbow branch",
+            ));
         }
         if !(w.q2_max.is_finite() && w.q2_max > w.q2_min && w.q2_max < pi) {
             return Err(bad(

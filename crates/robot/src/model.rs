@@ -226,8 +226,16 @@ impl Planar3 {
         if q[1].lo() >= self.q2_min && q[1].hi() <= self.q2_max {
             Ok(())
         } else {
-            let v = if q[1].lo() < self.q2_min { q[1].lo() } else { q[1].hi() };
-            Err(IkError::OutsideWorkspace { q2: v, q2_min: self.q2_min, q2_max: self.q2_max })
+            let v = if q[1].lo() < self.q2_min {
+                q[1].lo()
+            } else {
+                q[1].hi()
+            };
+            Err(IkError::OutsideWorkspace {
+                q2: v,
+                q2_min: self.q2_min,
+                q2_max: self.q2_max,
+            })
         }
     }
 
@@ -300,7 +308,8 @@ impl Planar3 {
                             for b in k..=i {
                                 let w = (n <= a) as i32 - (n <= b) as i32;
                                 if w != 0 {
-                                    let coef = -(w as f64) * self.mass[i] * self.lever(i, a) * self.lever(i, b);
+                                    let coef =
+                                        -(w as f64) * self.mass[i] * self.lever(i, a) * self.lever(i, b);
                                     v = v + s[a][b].clone() * coef;
                                 }
                             }
@@ -347,7 +356,8 @@ impl Planar3 {
     /// Friction F_i(qdot) = b_i qdot_i + k_c,i tanh(qdot_i / v_s) (SPEC §1).
     pub fn friction_torque<T: Scalar>(&self, qd: &Vec3<T>) -> Vec3<T> {
         std::array::from_fn(|i| {
-            qd[i].clone() * self.viscous[i] + (qd[i].clone() / self.friction_smoothing).tanh() * self.coulomb[i]
+            qd[i].clone() * self.viscous[i]
+                + (qd[i].clone() / self.friction_smoothing).tanh() * self.coulomb[i]
         })
     }
 
@@ -376,7 +386,12 @@ impl Planar3 {
     /// Task-space state derivative of the OCP (paper (3), SPEC §3): for the state
     /// (x, xdot) and joint torques tau, returns xddot = J qddot + Jdot qdot with q = IK(x),
     /// qdot = J^-1 xdot and qddot from the forward dynamics.
-    pub fn task_acceleration<T: Scalar>(&self, x: &Vec3<T>, xd: &Vec3<T>, tau: &Vec3<T>) -> Result<Vec3<T>, IkError> {
+    pub fn task_acceleration<T: Scalar>(
+        &self,
+        x: &Vec3<T>,
+        xd: &Vec3<T>,
+        tau: &Vec3<T>,
+    ) -> Result<Vec3<T>, IkError> {
         let q = self.inverse_kinematics_branch(x)?;
         let jac = self.jacobian(&q);
         let qd = solve3(&jac, xd);

@@ -33,7 +33,11 @@ pub fn random_q(r: &mut ChaCha8Rng, arm: &Planar3) -> [f64; 3] {
 
 /// A random vector with components in [-s, s].
 pub fn random_vec(r: &mut ChaCha8Rng, s: f64) -> [f64; 3] {
-    [r.random_range(-s..s), r.random_range(-s..s), r.random_range(-s..s)]
+    [
+        r.random_range(-s..s),
+        r.random_range(-s..s),
+        r.random_range(-s..s),
+    ]
 }
 
 /// Wraps an angle to (-pi, pi].

@@ -1,7 +1,7 @@
 //! Exact derivatives from the generic code (num-dual) against central finite differences.
 mod common;
 use common::*;
-use num_dual::{Dual2_64, Dual64, DualNum, HyperDual64};
+use num_dual::{Dual2_64, Dual64, HyperDual64};
 
 /// The task-space acceleration as a function of the 9 inputs (x, xdot, tau).
 fn accel<T: robot::Scalar>(arm: &robot::Planar3, z: &[T; 9]) -> [T; 3] {
@@ -27,7 +27,13 @@ fn first_derivatives_match_central_differences() {
     for seed in 0..50 {
         let z = sample(100 + seed);
         for k in 0..9 {
-            let zd: [Dual64; 9] = std::array::from_fn(|i| if i == k { Dual64::from(z[i]).derivative() } else { Dual64::from(z[i]) });
+            let zd: [Dual64; 9] = std::array::from_fn(|i| {
+                if i == k {
+                    Dual64::from(z[i]).derivative()
+                } else {
+                    Dual64::from(z[i])
+                }
+            });
             let a = accel(&arm, &zd);
             let h = 1e-6;
             let (mut zp, mut zm) = (z, z);
@@ -37,7 +43,10 @@ fn first_derivatives_match_central_differences() {
             for i in 0..3 {
                 let fd = (ap[i] - am[i]) / (2.0 * h);
                 let ex = a[i].eps;
-                assert!((fd - ex).abs() <= 1e-6 * (1.0 + ex.abs()), "d a{i}/d z{k}: exact {ex}, fd {fd}");
+                assert!(
+                    (fd - ex).abs() <= 1e-6 * (1.0 + ex.abs()),
+                    "d a{i}/d z{k}: exact {ex}, fd {fd}"
+                );
             }
         }
     }
@@ -63,24 +72,55 @@ fn second_derivatives_match_differences_of_first_derivatives() {
                 let a = accel(&arm, &zh);
                 // first derivative along l at z +- h e_k, by Dual64
                 let d_l = |zz: [f64; 9]| {
-                    let zd: [Dual64; 9] = std::array::from_fn(|i| if i == l { Dual64::from(zz[i]).derivative() } else { Dual64::from(zz[i]) });
+                    let zd: [Dual64; 9] = std::array::from_fn(|i| {
+                        if i == l {
+                            Dual64::from(zz[i]).derivative()
+                        } else {
+                            Dual64::from(zz[i])
+                        }
+                    });
                     accel(&arm, &zd).map(|v| v.eps)
                 };
-                let h = 1e-5;
-                let (mut zp, mut zm) = (z, z);
-                zp[k] += h;
-                zm[k] -= h;
-                let (gp, gm) = (d_l(zp), d_l(zm));
+                // central difference with one Richardson step: error O(h^4), since the
+                // smooth Coulomb term (tanh(qdot/0.1)) has large higher derivatives
+                let central = |h: f64| {
+                    let (mut zp, mut zm) = (z, z);
+                    zp[k] += h;
+                    zm[k] -= h;
+                    let (gp, gm) = (d_l(zp), d_l(zm));
+                    [0, 1, 2].map(|i| (gp[i] - gm[i]) / (2.0 * h))
+                };
+                let (c1, c2) = (central(2e-4), central(1e-4));
                 for i in 0..3 {
-                    let fd = (gp[i] - gm[i]) / (2.0 * h);
+                    let fd = (4.0 * c2[i] - c1[i]) / 3.0;
                     let ex = a[i].eps1eps2;
-                    assert!((fd - ex).abs() <= 1e-5 * (1.0 + ex.abs()), "d2 a{i}/dz{k}dz{l}: exact {ex}, fd {fd}");
+                    assert!(
+                        (fd - ex).abs() <= 1e-6 * (1.0 + ex.abs()),
+                        "d2 a{i}/dz{k}dz{l}: exact {ex}, fd {fd}"
+                    );
                 }
             }
         }
         // Dual2 on the diagonal agrees with HyperDual (two independent dual types, one source)
-        let zd2: [Dual2_64; 9] = std::array::from_fn(|i| if i == 0 { Dual2_64::from(z[i]).derivative() } else { Dual2_64::from(z[i]) });
+        let zd2: [Dual2_64; 9] = std::array::from_fn(|i| {
+            if i == 0 {
+                Dual2_64::from(z[i]).derivative()
+            } else {
+                Dual2_64::from(z[i])
+            }
+        });
         let a2 = accel(&arm, &zd2);
-        assert!(a2[0].re().is_finite() && a2[0].v2.is_finite());
+        let zh: [HyperDual64; 9] = std::array::from_fn(|i| {
+            let mut v = HyperDual64::from(z[i]);
+            if i == 0 {
+                v.eps1 = 1.0;
+                v.eps2 = 1.0;
+            }
+            v
+        });
+        let ah = accel(&arm, &zh);
+        for i in 0..3 {
+            assert!((a2[i].v2 - ah[i].eps1eps2).abs() <= 1e-10 * (1.0 + ah[i].eps1eps2.abs()));
+        }
     }
 }

@@ -37,7 +37,11 @@ fn mdot_minus_two_c_is_skew_symmetric() {
         let qm: Vec3<f64> = std::array::from_fn(|i| q[i] - h * qd[i]);
         let mdot = (m3(&arm.mass_matrix(&qp)) - m3(&arm.mass_matrix(&qm))) / (2.0 * h);
         let n = mdot - 2.0 * m3(&arm.coriolis_matrix(&q, &qd));
-        assert!((n + n.transpose()).amax() < 1e-8, "N + N^T = {}", (n + n.transpose()).amax());
+        assert!(
+            (n + n.transpose()).amax() < 1e-8,
+            "N + N^T = {}",
+            (n + n.transpose()).amax()
+        );
         // and the analytic partials agree with the finite difference
         let dm = arm.mass_matrix_partials(&q);
         let mdot_exact: Matrix3<f64> = (0..3).map(|k| m3(&dm[k]) * qd[k]).sum();
@@ -85,8 +89,14 @@ fn frictionless_free_motion_conserves_energy() {
     let e1 = energy(&arm, &s1);
     // the arm has moved a lot (no trivial equilibrium), yet the energy is kept
     assert!((s1[0] - s0[0]).abs() > 0.1);
-    let scale = arm.kinetic_energy(&[s0[0], s0[1], s0[2]], &[s0[3], s0[4], s0[5]]).max(1.0);
-    assert!((e1 - e0).abs() / scale < 1e-8, "energy drift {:e}", (e1 - e0).abs() / scale);
+    let scale = arm
+        .kinetic_energy(&[s0[0], s0[1], s0[2]], &[s0[3], s0[4], s0[5]])
+        .max(1.0);
+    assert!(
+        (e1 - e0).abs() / scale < 1e-8,
+        "energy drift {:e}",
+        (e1 - e0).abs() / scale
+    );
 }
 
 #[test]
@@ -97,7 +107,12 @@ fn with_friction_energy_falls_by_the_friction_work() {
     let (s1, work) = rk4_free(&arm, s0, 2.5e-4, 8_000);
     let e1 = energy(&arm, &s1);
     assert!(work < -0.1, "friction dissipates: {work}");
-    assert!(((e1 - e0) - work).abs() / work.abs() < 1e-8, "dE = {} vs -int qd.F = {}", e1 - e0, work);
+    assert!(
+        ((e1 - e0) - work).abs() / work.abs() < 1e-8,
+        "dE = {} vs -int qd.F = {}",
+        e1 - e0,
+        work
+    );
 }
 
 /// An independent recursive Newton-Euler pass for the planar chain (armature as rotor
@@ -116,7 +131,12 @@ fn rnea(arm: &Planar3, q: &Vec3<f64>, qd: &Vec3<f64>, qdd: &Vec3<f64>) -> Vec3<f
         al += qdd[i];
         e[i] = [th.cos(), th.sin()];
         let n = [-th.sin(), th.cos()];
-        let rel = |r: f64| [r * (al * n[0] - w * w * e[i][0]), r * (al * n[1] - w * w * e[i][1])];
+        let rel = |r: f64| {
+            [
+                r * (al * n[0] - w * w * e[i][0]),
+                r * (al * n[1] - w * w * e[i][1]),
+            ]
+        };
         let ac = rel(arm.com[i]);
         a_com[i] = [a_joint[0] + ac[0], a_joint[1] + ac[1]];
         let aj = rel(arm.length[i]);

@@ -15,8 +15,14 @@ fn fk_of_ik_is_identity_on_random_reachable_poses() {
         let rad = r.random_range((l1 - l2).abs() + 1e-6..l1 + l2 - 1e-6);
         let ang = r.random_range(-3.14..3.14);
         let phi = r.random_range(-6.0..6.0);
-        let x = [rad * f64::cos(ang) + l3 * f64::cos(phi), rad * f64::sin(ang) + l3 * f64::sin(phi), phi];
-        let q = arm.inverse_kinematics_branch(&x).expect("reachable by construction");
+        let x = [
+            rad * f64::cos(ang) + l3 * f64::cos(phi),
+            rad * f64::sin(ang) + l3 * f64::sin(phi),
+            phi,
+        ];
+        let q = arm
+            .inverse_kinematics_branch(&x)
+            .expect("reachable by construction");
         assert!(q[1] >= 0.0 && q[1] <= std::f64::consts::PI, "elbow branch");
         let x2 = arm.forward_kinematics(&q);
         for i in 0..3 {
@@ -33,7 +39,9 @@ fn ik_of_fk_recovers_the_branch_configuration() {
     let mut worst = 0.0f64;
     for _ in 0..10_000 {
         let q = random_q(&mut r, &arm);
-        let q2 = arm.inverse_kinematics(&arm.forward_kinematics(&q)).expect("inside workspace");
+        let q2 = arm
+            .inverse_kinematics(&arm.forward_kinematics(&q))
+            .expect("inside workspace");
         for i in 0..3 {
             worst = worst.max(wrap(q2[i] - q[i]).abs());
         }
@@ -45,10 +53,16 @@ fn ik_of_fk_recovers_the_branch_configuration() {
 fn ik_distinguishes_unreachable_from_outside_workspace() {
     let arm = planar3();
     // Far beyond l1 + l2 + l3.
-    assert!(matches!(arm.inverse_kinematics(&[2.0, 0.0, 0.0]), Err(IkError::Unreachable { .. })));
+    assert!(matches!(
+        arm.inverse_kinematics(&[2.0, 0.0, 0.0]),
+        Err(IkError::Unreachable { .. })
+    ));
     // Almost stretched out: reachable, but q2 < q2_min.
     let x = arm.forward_kinematics(&[0.3, 0.05, 0.1]);
-    assert!(matches!(arm.inverse_kinematics(&x), Err(IkError::OutsideWorkspace { .. })));
+    assert!(matches!(
+        arm.inverse_kinematics(&x),
+        Err(IkError::OutsideWorkspace { .. })
+    ));
     assert!(arm.inverse_kinematics_branch(&x).is_ok());
 }
 
@@ -75,12 +89,20 @@ fn jacobian_matches_finite_differences_and_inverse_kinematics_of_velocity() {
         // xddot = J qdd + Jdot qd against a second difference of FK along a path q + t qd + t^2/2 qdd.
         let path = |t: f64| std::array::from_fn::<f64, 3, _>(|i| q[i] + t * qd[i] + 0.5 * t * t * qdd[i]);
         let h = 1e-4;
-        let (xp, x0, xm) = (arm.forward_kinematics(&path(h)), arm.forward_kinematics(&path(0.0)), arm.forward_kinematics(&path(-h)));
+        let (xp, x0, xm) = (
+            arm.forward_kinematics(&path(h)),
+            arm.forward_kinematics(&path(0.0)),
+            arm.forward_kinematics(&path(-h)),
+        );
         let jq = robot::mat_vec(&j, &qdd);
         let jd = arm.jdot_qdot(&q, &qd);
         for i in 0..3 {
             let fd = (xp[i] - 2.0 * x0[i] + xm[i]) / (h * h);
-            assert!((fd - (jq[i] + jd[i])).abs() < 1e-5, "xddot[{i}]: fd {fd} vs {}", jq[i] + jd[i]);
+            assert!(
+                (fd - (jq[i] + jd[i])).abs() < 1e-5,
+                "xddot[{i}]: fd {fd} vs {}",
+                jq[i] + jd[i]
+            );
         }
         // (9) and (12) invert: xdot = J qd and xddot give back qd and qdd.
         let xd = robot::mat_vec(&j, &qd);
