@@ -1,0 +1,89 @@
+//! What both binaries share: exit codes, one-line errors, parsing of number lists.
+
+use std::fmt;
+use std::path::Path;
+
+/// Exit code: success (for `deform`: the motion is feasible).
+pub const EXIT_OK: i32 = 0;
+/// Exit code: an internal error (a bug or an environment fault the user cannot fix by input).
+pub const EXIT_INTERNAL: i32 = 1;
+/// Exit code: bad input (flags, config, goal, library file).
+pub const EXIT_INPUT: i32 = 2;
+/// Exit code of `deform`: the motion is infeasible (or a check failed).
+pub const EXIT_INFEASIBLE: i32 = 3;
+
+/// An error that ends a command: one line for the user and the exit code it maps to.
+#[derive(Debug)]
+pub struct CliError {
+    /// Exit code ([`EXIT_INPUT`] or [`EXIT_INTERNAL`], or a command's own).
+    pub code: i32,
+    /// One line that names the problem and the fix.
+    pub message: String,
+}
+
+impl CliError {
+    /// Bad input: exit code 2.
+    pub fn input(message: impl Into<String>) -> Self {
+        CliError { code: EXIT_INPUT, message: message.into() }
+    }
+    /// Internal fault: exit code 1.
+    pub fn internal(message: impl Into<String>) -> Self {
+        CliError { code: EXIT_INTERNAL, message: message.into() }
+    }
+}
+
+impl fmt::Display for CliError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+/// Runs a command body and turns its result into a process exit, printing errors as one
+/// line on stderr prefixed with the program name.
+pub fn exit_with(program: &str, result: Result<i32, CliError>) -> ! {
+    match result {
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            eprintln!("{program}: error: {}", e.message.replace('\n', " "));
+            std::process::exit(e.code)
+        }
+    }
+}
+
+/// Parses `n` comma-separated finite numbers, e.g. a goal `-0.23,0.56,0.64,-0.53,0.66,0.03`.
+pub fn parse_numbers<const N: usize>(flag: &str, text: &str) -> Result<[f64; N], CliError> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        return Err(CliError::input(format!(
+            "{flag} takes {N} comma-separated numbers, got {} in `{text}`",
+            parts.len()
+        )));
+    }
+    let mut out = [0.0; N];
+    for (i, p) in parts.iter().enumerate() {
+        let v: f64 = p
+            .parse()
+            .map_err(|_| CliError::input(format!("{flag}: `{p}` (number {}) is not a number", i + 1)))?;
+        if !v.is_finite() {
+            return Err(CliError::input(format!("{flag}: number {} is `{p}`; give a finite number", i + 1)));
+        }
+        out[i] = v;
+    }
+    Ok(out)
+}
+
+/// Loads and validates a robot file.
+pub fn load_robot(path: &Path) -> Result<robot::Planar3, CliError> {
+    let spec = robot::RobotSpec::from_file(path).map_err(|e| CliError::input(e.to_string()))?;
+    Ok(robot::Planar3::from_spec(&spec))
+}
+
+/// Formats a number for tables: fixed with `prec` decimals, or scientific when tiny or huge.
+pub fn fmt_num(v: f64, prec: usize) -> String {
+    let a = v.abs();
+    if v != 0.0 && (a < 10f64.powi(-(prec as i32)) || a >= 1e6) {
+        format!("{v:.prec$e}")
+    } else {
+        format!("{v:.prec$}")
+    }
+}
