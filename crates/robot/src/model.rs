@@ -154,9 +154,9 @@ impl Planar3 {
         let th = Self::absolute_angles(q);
         let mut x = zero::<T>();
         let mut y = zero::<T>();
-        for a in 0..3 {
-            x = x + th[a].cos() * self.length[a];
-            y = y + th[a].sin() * self.length[a];
+        for (t, l) in th.iter().zip(self.length) {
+            x = x + t.cos() * l;
+            y = y + t.sin() * l;
         }
         [x, y, th[2].clone()]
     }
@@ -181,10 +181,10 @@ impl Planar3 {
         let w = Self::absolute_angles(qd);
         let mut ax = zero::<T>();
         let mut ay = zero::<T>();
-        for a in 0..3 {
-            let w2 = w[a].sqr() * self.length[a];
-            ax = ax - th[a].cos() * w2.clone();
-            ay = ay - th[a].sin() * w2;
+        for ((t, wa), l) in th.iter().zip(&w).zip(self.length) {
+            let w2 = wa.sqr() * l;
+            ax = ax - t.cos() * w2.clone();
+            ay = ay - t.sin() * w2;
         }
         [ax, ay, zero()]
     }
@@ -251,71 +251,96 @@ impl Planar3 {
         solve3(&self.jacobian(q), &rhs)
     }
 
-    /// cos and sin of theta_a - theta_b for all link pairs; they depend on q2 and q3 only.
-    fn relative_trig<T: Scalar>(q: &Vec3<T>) -> (Mat3<T>, Mat3<T>) {
-        let d12 = q[1].clone();
-        let d23 = q[2].clone();
-        let d13 = q[1].clone() + q[2].clone();
-        let (c12, c23, c13) = (d12.cos(), d23.cos(), d13.cos());
-        let (s12, s23, s13) = (d12.sin(), d23.sin(), d13.sin());
-        let one = T::cst(1.0);
-        // cos(theta_a - theta_b), sin(theta_a - theta_b) with theta_2 - theta_1 = q2 etc.
-        let c = [
-            [one.clone(), c12.clone(), c13.clone()],
-            [c12, one.clone(), c23.clone()],
-            [c13, c23, one],
-        ];
-        let s = [
-            [zero(), -s12.clone(), -s13.clone()],
-            [s12, zero(), -s23.clone()],
-            [s13, s23, zero()],
-        ];
-        (c, s)
+    /// The relative angles d_p = theta_b - theta_a of the three link pairs p = (a, b):
+    /// (1, 2) -> q2, (2, 3) -> q3, (1, 3) -> q2 + q3. M depends on q through their cosines only.
+    const PAIRS: [(usize, usize); 3] = [(0, 1), (1, 2), (0, 2)];
+
+    /// d d_p / d q_n for the pairs of [`Self::PAIRS`].
+    const PAIR_RATE: [[f64; 3]; 3] = [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 1.0]];
+
+    /// The relative angles d_p, each as one expression of q (so an interval stays tight).
+    fn relative_angles<T: Scalar>(q: &Vec3<T>) -> Vec3<T> {
+        [q[1].clone(), q[2].clone(), q[1].clone() + q[2].clone()]
     }
 
-    /// Joint-space inertia matrix M(q), armature included (paper (1)).
-    ///
+    /// M's coefficients: M_jk = k0[j][k] + sum_p kc[j][k][p] cos(d_p), collected in f64 from
     /// M_jk = sum_{i >= max(j,k)} [ m_i sum_{a=j..i} sum_{b=k..i} L_ia L_ib cos(theta_a - theta_b) + I_i ]
     ///        + armature_j delta_jk.
-    pub fn mass_matrix<T: Scalar>(&self, q: &Vec3<T>) -> Mat3<T> {
-        let (c, _) = Self::relative_trig(q);
-        std::array::from_fn(|j| {
-            std::array::from_fn(|k| {
-                let mut v = T::cst(if j == k { self.armature[j] } else { 0.0 });
+    /// Collecting first means each cos(d_p) enters an entry once, which keeps intervals tight.
+    fn mass_coefficients(&self) -> (Mat3<f64>, [Mat3<f64>; 3]) {
+        let mut k0 = [[0.0; 3]; 3];
+        let mut kc = [[[0.0; 3]; 3]; 3];
+        for j in 0..3 {
+            for k in 0..3 {
+                k0[j][k] = if j == k { self.armature[j] } else { 0.0 };
                 for i in j.max(k)..3 {
-                    v = v + self.inertia[i];
+                    k0[j][k] += self.inertia[i];
                     for a in j..=i {
                         for b in k..=i {
-                            v = v + c[a][b].clone() * (self.mass[i] * self.lever(i, a) * self.lever(i, b));
+                            let w = self.mass[i] * self.lever(i, a) * self.lever(i, b);
+                            if a == b {
+                                k0[j][k] += w;
+                            } else {
+                                let p = Self::PAIRS
+                                    .iter()
+                                    .position(|&(x, y)| (x, y) == (a.min(b), a.max(b)));
+                                kc[j][k][p.expect("every pair of distinct links is listed")] += w;
+                            }
                         }
                     }
                 }
-                v
+            }
+        }
+        (k0, kc)
+    }
+
+    /// Christoffel coefficients: Gamma_jkn = sum_p (-sin d_p) gc[j][k][n][p] with
+    /// Gamma_jkn = 1/2 (dM_jk/dq_n + dM_jn/dq_k - dM_kn/dq_j), from [`Self::mass_coefficients`].
+    fn christoffel_coefficients(&self) -> [[[[f64; 3]; 3]; 3]; 3] {
+        let (_, kc) = self.mass_coefficients();
+        let r = Self::PAIR_RATE;
+        std::array::from_fn(|j| {
+            std::array::from_fn(|k| {
+                std::array::from_fn(|n| {
+                    std::array::from_fn(|p| {
+                        0.5 * (kc[j][k][p] * r[p][n] + kc[j][n][p] * r[p][k] - kc[k][n][p] * r[p][j])
+                    })
+                })
             })
         })
     }
 
-    /// Partial derivatives dM/dq_n (n = 0, 1, 2), from the same sum as [`Self::mass_matrix`]
-    /// with d cos(theta_a - theta_b)/dq_n = -sin(theta_a - theta_b) ([n <= a] - [n <= b]).
+    /// Joint-space inertia matrix M(q), armature included (paper (1)).
+    pub fn mass_matrix<T: Scalar>(&self, q: &Vec3<T>) -> Mat3<T> {
+        let (k0, kc) = self.mass_coefficients();
+        let c = Self::relative_angles(q).map(|d| d.cos());
+        std::array::from_fn(|j| {
+            std::array::from_fn(|k| (0..3).fold(T::cst(k0[j][k]), |v, p| v + c[p].clone() * kc[j][k][p]))
+        })
+    }
+
+    /// M(q) qddot with each cos(d_p) multiplying one linear form in qddot (tight for intervals).
+    pub fn mass_times<T: Scalar>(&self, q: &Vec3<T>, qdd: &Vec3<T>) -> Vec3<T> {
+        let (k0, kc) = self.mass_coefficients();
+        let c = Self::relative_angles(q).map(|d| d.cos());
+        let lin = |w: &dyn Fn(usize) -> f64| (0..3).fold(zero::<T>(), |v, k| v + qdd[k].clone() * w(k));
+        std::array::from_fn(|j| {
+            (0..3).fold(lin(&|k| k0[j][k]), |v, p| {
+                v + c[p].clone() * lin(&|k| kc[j][k][p])
+            })
+        })
+    }
+
+    /// Partial derivatives dM/dq_n (n = 0, 1, 2): d cos(d_p)/dq_n = -sin(d_p) d d_p/dq_n.
     pub fn mass_matrix_partials<T: Scalar>(&self, q: &Vec3<T>) -> [Mat3<T>; 3] {
-        let (_, s) = Self::relative_trig(q);
+        let (_, kc) = self.mass_coefficients();
+        let s = Self::relative_angles(q).map(|d| d.sin());
         std::array::from_fn(|n| {
             std::array::from_fn(|j| {
                 std::array::from_fn(|k| {
-                    let mut v = zero::<T>();
-                    for i in j.max(k)..3 {
-                        for a in j..=i {
-                            for b in k..=i {
-                                let w = (n <= a) as i32 - (n <= b) as i32;
-                                if w != 0 {
-                                    let coef =
-                                        -(w as f64) * self.mass[i] * self.lever(i, a) * self.lever(i, b);
-                                    v = v + s[a][b].clone() * coef;
-                                }
-                            }
-                        }
-                    }
-                    v
+                    (0..3).fold(zero::<T>(), |v, p| {
+                        v - s[p].clone() * (kc[j][k][p] * Self::PAIR_RATE[p][n])
+                    })
                 })
             })
         })
@@ -325,32 +350,51 @@ impl Planar3 {
     /// C_jk = sum_n 1/2 (dM_jk/dq_n + dM_jn/dq_k - dM_kn/dq_j) qdot_n, so that Mdot - 2C is
     /// skew-symmetric.
     pub fn coriolis_matrix<T: Scalar>(&self, q: &Vec3<T>, qd: &Vec3<T>) -> Mat3<T> {
-        let dm = self.mass_matrix_partials(q);
+        let g = self.christoffel_coefficients();
+        let s = Self::relative_angles(q).map(|d| d.sin());
         std::array::from_fn(|j| {
             std::array::from_fn(|k| {
-                let mut v = zero::<T>();
-                for n in 0..3 {
-                    let g = (dm[n][j][k].clone() + dm[k][j][n].clone() - dm[j][k][n].clone()) * 0.5;
-                    v = v + g * qd[n].clone();
-                }
-                v
+                (0..3).fold(zero::<T>(), |v, p| {
+                    let lin = (0..3).fold(zero::<T>(), |acc, n| acc + qd[n].clone() * g[j][k][n][p]);
+                    v - s[p].clone() * lin
+                })
             })
         })
     }
 
-    /// Gravity torque G(q) = dV/dq with V the potential energy of the links.
+    /// The Coriolis and centrifugal torque C(q, qdot) qdot, as sum_p (-sin d_p) times one
+    /// quadratic form in qdot (squares through `sqr`), so that intervals stay tight.
+    pub fn coriolis_torque<T: Scalar>(&self, q: &Vec3<T>, qd: &Vec3<T>) -> Vec3<T> {
+        let g = self.christoffel_coefficients();
+        let s = Self::relative_angles(q).map(|d| d.sin());
+        let sq = qd.clone().map(|v| v.sqr());
+        std::array::from_fn(|j| {
+            (0..3).fold(zero::<T>(), |v, p| {
+                let mut quad = zero::<T>();
+                for k in 0..3 {
+                    quad = quad + sq[k].clone() * g[j][k][k][p];
+                    for n in k + 1..3 {
+                        let w = g[j][k][n][p] + g[j][n][k][p];
+                        if w != 0.0 {
+                            quad = quad + qd[k].clone() * qd[n].clone() * w;
+                        }
+                    }
+                }
+                v - s[p].clone() * quad
+            })
+        })
+    }
+
+    /// Gravity torque G(q) = dV/dq with V the potential energy of the links:
+    /// G_k = sum_{a >= k} cos(theta_a) g sum_{i >= a} m_i L_ia (each cosine once).
     pub fn gravity_torque<T: Scalar>(&self, q: &Vec3<T>) -> Vec3<T> {
         let th = Self::absolute_angles(q);
-        let c: Vec3<T> = std::array::from_fn(|a| th[a].cos());
-        std::array::from_fn(|k| {
-            let mut v = zero::<T>();
-            for i in k..3 {
-                for (a, ca) in c.iter().enumerate().take(i + 1).skip(k) {
-                    v = v + ca.clone() * (self.gravity * self.mass[i] * self.lever(i, a));
-                }
-            }
-            v
-        })
+        let weight: [f64; 3] = std::array::from_fn(|a| {
+            (a..3)
+                .map(|i| self.gravity * self.mass[i] * self.lever(i, a))
+                .sum()
+        });
+        std::array::from_fn(|k| (k..3).fold(zero::<T>(), |v, a| v + th[a].cos() * weight[a]))
     }
 
     /// Friction F_i(qdot) = b_i qdot_i + k_c,i tanh(qdot_i / v_s) (SPEC §1).
@@ -363,7 +407,7 @@ impl Planar3 {
 
     /// N(q, qdot) = C(q, qdot) qdot + G(q) + F(qdot) (paper (1)).
     pub fn bias_torque<T: Scalar>(&self, q: &Vec3<T>, qd: &Vec3<T>) -> Vec3<T> {
-        let cqd = mat_vec(&self.coriolis_matrix(q, qd), qd);
+        let cqd = self.coriolis_torque(q, qd);
         let g = self.gravity_torque(q);
         let f = self.friction_torque(qd);
         std::array::from_fn(|i| cqd[i].clone() + g[i].clone() + f[i].clone())
@@ -371,7 +415,7 @@ impl Planar3 {
 
     /// Inverse dynamics tau = M(q) qddot + C(q, qdot) qdot + G(q) + F(qdot) (paper (1)).
     pub fn inverse_dynamics<T: Scalar>(&self, q: &Vec3<T>, qd: &Vec3<T>, qdd: &Vec3<T>) -> Vec3<T> {
-        let mqdd = mat_vec(&self.mass_matrix(q), qdd);
+        let mqdd = self.mass_times(q, qdd);
         let n = self.bias_torque(q, qd);
         std::array::from_fn(|i| mqdd[i].clone() + n[i].clone())
     }
@@ -404,13 +448,14 @@ impl Planar3 {
     /// Potential energy V(q) = sum_i m_i g y_ci.
     pub fn potential_energy<T: Scalar>(&self, q: &Vec3<T>) -> T {
         let th = Self::absolute_angles(q);
-        let mut v = zero::<T>();
-        for i in 0..3 {
-            for (a, t) in th.iter().enumerate().take(i + 1) {
-                v = v + t.sin() * (self.gravity * self.mass[i] * self.lever(i, a));
-            }
-        }
-        v
+        let weight = |a: usize| -> f64 {
+            (a..3)
+                .map(|i| self.gravity * self.mass[i] * self.lever(i, a))
+                .sum()
+        };
+        th.iter()
+            .enumerate()
+            .fold(zero::<T>(), |v, (a, t)| v + t.sin() * weight(a))
     }
 
     /// Kinetic energy 1/2 qdot^T M(q) qdot (armature included).

@@ -13,7 +13,7 @@ fn fk_of_ik_is_identity_on_random_reachable_poses() {
     for _ in 0..10_000 {
         // A reachable pose drawn in task space: wrist radius strictly inside the annulus.
         let rad = r.random_range((l1 - l2).abs() + 1e-6..l1 + l2 - 1e-6);
-        let ang = r.random_range(-3.14..3.14);
+        let ang = r.random_range(-std::f64::consts::PI..std::f64::consts::PI);
         let phi = r.random_range(-6.0..6.0);
         let x = [
             rad * f64::cos(ang) + l3 * f64::cos(phi),
