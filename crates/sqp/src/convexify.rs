@@ -1,0 +1,179 @@
+//! Convexification of the QP Hessian.
+//!
+//! # Rule
+//!
+//! The QP uses
+//!
+//! ```text
+//! P = H + gamma * sum_{i in A} J_i^T J_i / |J_i|^2 + delta * I
+//! q = g + gamma * sum_{i in A} J_i^T (b_i / |J_i|^2)          (b_i: the row's linearisation offset)
+//! ```
+//!
+//! where `H` is the exact Hessian of the Lagrangian (rows/columns of fixed variables replaced by
+//! the identity, which cannot change the QP since their step is zero), and `A` holds the
+//! equality rows, the inequality rows and the bounds predicted active (multiplier above
+//! `active_tol * max(1, |lambda|_inf)` at the current estimate). On the QP's feasible set the
+//! `gamma` terms are `gamma/2 * sum |c_i + J_i d|^2 / |J_i|^2`, which vanish wherever the rows of
+//! `A` are active, so they change neither the step nor the multipliers; the engine drops
+//! predicted rows that turn out inactive and re-solves. What they do is turn "positive
+//! definite on the null space of the active constraints" into plain positive definiteness,
+//! which Clarabel needs (this is the Schur-complement form of IPOPT's inertia test of
+//! `[H J^T; J -1/gamma]`).
+//!
+//! `(gamma, delta)` is the first pair of the sequence `(0, 0)`, `(gamma_0 10^k, 0)` for
+//! `k = 0..=gamma_steps`, then `(gamma_max, delta_j)` with `delta_j` growing geometrically
+//! (`delta_grow`) from `delta_init`, or from `max(delta_min, delta_last * delta_shrink)` when the
+//! previous iteration needed a shift (IPOPT's warm start), for which a sparse `LDL'`
+//! factorisation (QDLDL, AMD ordering fixed once, no pivot regularisation) of `P` has all pivots
+//! `> pd_pivot_tol * h_max`; `gamma_0 = gamma_factor * h_max`, `h_max = max(1, max |H_ij|)`.
+//! So the exact Hessian is used whenever the reduced Hessian is positive definite (fast local
+//! convergence), and a proximal shift `delta` only where it is not.
+//!
+//! # Why
+//!
+//! Clarabel requires a positive semidefinite `P`; a strictly convex QP also has a unique step.
+//! With `H + delta I` positive definite on the active null space the step is a descent
+//! direction of the l1 merit function once the penalty satisfies the engine's rule; when it is
+//! not (the rare case of a wrongly predicted active set), the engine raises `delta` and
+//! re-solves. Each test is one numeric factorisation of an `n x n` matrix whose symbolic
+//! analysis was done once: far cheaper than the QP itself.
+
+use crate::qp::QpLayout;
+use crate::settings::SqpSettings;
+use clarabel::algebra::CscMatrix;
+use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
+
+/// The shift pair chosen for one QP.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Shift {
+    pub gamma: f64,
+    pub delta: f64,
+}
+
+/// Reusable positive-definiteness test on the fixed `P` pattern.
+pub(crate) struct Convexifier {
+    /// `None` if QDLDL could not be set up (then every test fails unless `n == 0`).
+    ldl: Option<QDLDLFactorisation<f64>>,
+    all_idx: Vec<usize>,
+    work: Vec<f64>,
+    /// Shift `delta` of the previous iteration (0 if none was needed).
+    pub delta_last: f64,
+    /// Number of factorisations performed.
+    pub factorizations: usize,
+}
+
+impl Convexifier {
+    pub fn new(layout: &QpLayout) -> Self {
+        let nnz = layout.p_plain.nnz();
+        // Identity values make the initial numeric factorisation succeed; only the symbolic
+        // analysis (ordering, elimination tree) matters.
+        let mut vals = vec![0.0; nnz];
+        for &p in &layout.diag_pos {
+            vals[p] = 1.0;
+        }
+        let n = layout.n;
+        let m = CscMatrix::new(
+            n,
+            n,
+            layout.p_plain.colptr.clone(),
+            layout.p_plain.rowval.clone(),
+            vals,
+        );
+        let opts = QDLDLSettingsBuilder::default()
+            .regularize_enable(false)
+            .build()
+            .ok();
+        let ldl = if n == 0 {
+            None
+        } else {
+            QDLDLFactorisation::new(&m, opts).ok()
+        };
+        Self {
+            ldl,
+            all_idx: (0..nnz).collect(),
+            work: vec![0.0; nnz],
+            delta_last: 0.0,
+            factorizations: 0,
+        }
+    }
+
+    /// Whether `base + gamma * aug + delta * I` is positive definite.
+    fn is_pd(&mut self, base: &[f64], aug: &[f64], diag_pos: &[usize], sh: Shift, tol: f64) -> bool {
+        let Some(ldl) = self.ldl.as_mut() else {
+            return diag_pos.is_empty();
+        };
+        for ((w, b), a) in self.work.iter_mut().zip(base).zip(aug) {
+            *w = b + sh.gamma * a;
+        }
+        for &k in diag_pos {
+            self.work[k] += sh.delta;
+        }
+        self.factorizations += 1;
+        ldl.update_values(&self.all_idx, &self.work);
+        ldl.refactor().is_ok() && ldl.D.iter().all(|&d| d > tol)
+    }
+
+    /// Finds `(gamma, delta)` by the rule of the module documentation. `base` holds the
+    /// (fixed-variable-masked) Hessian on the `P` pattern, `aug` the normalised
+    /// `sum J_i^T J_i` of the augmented rows (`has_aug`: any at all). `delta_floor > 0` skips the
+    /// unshifted candidates (a retry after a failed descent test or line search).
+    /// Returns `None` if no `delta <= delta_max` works or the data is not finite.
+    pub fn find_shift(
+        &mut self,
+        base: &[f64],
+        aug: &[f64],
+        has_aug: bool,
+        diag_pos: &[usize],
+        s: &SqpSettings,
+        delta_floor: f64,
+    ) -> Option<Shift> {
+        if base.iter().chain(aug).any(|v| !v.is_finite()) {
+            return None;
+        }
+        let hmax = base.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        let tol = s.pd_pivot_tol * hmax;
+        let gamma0 = s.gamma_factor * hmax;
+        let gamma_max = if has_aug {
+            gamma0 * 10f64.powi(s.gamma_steps as i32)
+        } else {
+            0.0
+        };
+        if delta_floor == 0.0 {
+            let mut cand = Shift {
+                gamma: 0.0,
+                delta: 0.0,
+            };
+            if self.is_pd(base, aug, diag_pos, cand, tol) {
+                self.delta_last = 0.0;
+                return Some(cand);
+            }
+            if has_aug {
+                for k in 0..=s.gamma_steps {
+                    cand.gamma = gamma0 * 10f64.powi(k as i32);
+                    if self.is_pd(base, aug, diag_pos, cand, tol) {
+                        self.delta_last = 0.0;
+                        return Some(cand);
+                    }
+                }
+            }
+        }
+        let mut delta = if self.delta_last == 0.0 {
+            s.delta_init
+        } else {
+            (self.delta_last * s.delta_shrink).max(s.delta_min)
+        }
+        .max(delta_floor);
+        while delta <= s.delta_max {
+            let cand = Shift {
+                gamma: gamma_max,
+                delta,
+            };
+            if self.is_pd(base, aug, diag_pos, cand, tol) {
+                self.delta_last = delta;
+                return Some(cand);
+            }
+            delta *= s.delta_grow;
+        }
+        None
+    }
+}
