@@ -198,6 +198,15 @@ pub fn from_bytes(bytes: &[u8], path: &str) -> Result<Library, LibraryError> {
     Ok(lib)
 }
 
+/// The format version in a library file's header, or `None` when `bytes` does not start with
+/// a library header. Does not validate the rest of the file (use [`from_bytes`] for that).
+pub fn file_version(bytes: &[u8]) -> Option<u32> {
+    if bytes.len() < 12 || bytes[..8] != MAGIC {
+        return None;
+    }
+    Some(u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes")))
+}
+
 /// Reads a library file.
 pub fn read(path: &Path) -> Result<Library, LibraryError> {
     let bytes = std::fs::read(path).map_err(|source| LibraryError::Read {
