@@ -11,6 +11,9 @@ pub const EXIT_INTERNAL: i32 = 1;
 pub const EXIT_INPUT: i32 = 2;
 /// Exit code of `deform`: the motion is infeasible (or a check failed).
 pub const EXIT_INFEASIBLE: i32 = 3;
+/// Exit code of `ocp-bake`: `check` found drift, or a bake had failed entries (all of them, or
+/// any with `--strict`). The same value as [`EXIT_INFEASIBLE`]: "the answer is no".
+pub const EXIT_FAILED: i32 = 3;
 
 /// An error that ends a command: one line for the user and the exit code it maps to.
 #[derive(Debug)]
@@ -24,11 +27,17 @@ pub struct CliError {
 impl CliError {
     /// Bad input: exit code 2.
     pub fn input(message: impl Into<String>) -> Self {
-        CliError { code: EXIT_INPUT, message: message.into() }
+        CliError {
+            code: EXIT_INPUT,
+            message: message.into(),
+        }
     }
     /// Internal fault: exit code 1.
     pub fn internal(message: impl Into<String>) -> Self {
-        CliError { code: EXIT_INTERNAL, message: message.into() }
+        CliError {
+            code: EXIT_INTERNAL,
+            message: message.into(),
+        }
     }
 }
 
@@ -65,7 +74,10 @@ pub fn parse_numbers<const N: usize>(flag: &str, text: &str) -> Result<[f64; N],
             .parse()
             .map_err(|_| CliError::input(format!("{flag}: `{p}` (number {}) is not a number", i + 1)))?;
         if !v.is_finite() {
-            return Err(CliError::input(format!("{flag}: number {} is `{p}`; give a finite number", i + 1)));
+            return Err(CliError::input(format!(
+                "{flag}: number {} is `{p}`; give a finite number",
+                i + 1
+            )));
         }
         out[i] = v;
     }

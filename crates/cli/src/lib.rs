@@ -4,5 +4,6 @@
 //! (as ripgrep does), calls the library crates, and prints tables or JSON. It holds no
 //! mathematics of its own.
 
+pub mod bake;
 pub mod common;
 pub mod robot_cmd;

@@ -1,26 +1,63 @@
 //! `ocp-bake`: the offline stage. Solves optimal control problems and fills trajectory libraries.
 
 use clap::{Parser, Subcommand};
+use cli::bake;
 use cli::common::exit_with;
 
 /// Bake optimal trajectories (Hermite-Simpson collocation solved by SQP on Clarabel) into a library.
+///
+/// Without a subcommand, bakes the spec given by --config into the library given by --out:
+/// every entry is solved in parallel, a failed solve is stored with its reason and does not stop
+/// the batch, and the output is byte-identical for the same spec whatever --jobs is.
 #[derive(Debug, Parser)]
-#[command(name = "ocp-bake", version, about, long_about = None)]
+#[command(
+    name = "ocp-bake",
+    version,
+    about,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true,
+    after_help = "\
+Examples:
+  ocp-bake --config configs/paper.toml --out trajectories/paper.lib
+  ocp-bake --config configs/library.toml --out trajectories/planar3.lib --jobs 2
+  ocp-bake --config configs/library.toml --out part0.lib --shard 0/4
+  ocp-bake merge part0.lib part1.lib part2.lib part3.lib -o all.lib --config configs/library.toml
+  ocp-bake info trajectories/planar3.lib --json
+  ocp-bake check trajectories/planar3.lib --config configs/library.toml --sample 4
+
+Exit codes:
+  0  success
+  1  internal error (a bug, or an environment fault not caused by the input)
+  2  bad input: flags, spec, library file, unwritable output (one line on stderr, nothing written)
+  3  `check` found drift; or a bake had failed entries: all of them, or any with --strict"
+)]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
+    #[command(flatten)]
+    bake: bake::run::BakeArgs,
 }
 
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Print the robot's parameters, and its kinematics and dynamics at a configuration or pose.
     Robot(cli::robot_cmd::RobotArgs),
+    /// Join libraries baked with --shard into one (refuses other robots and duplicate entries).
+    Merge(bake::merge::MergeArgs),
+    /// List a library: robot, format version, and every entry's problem, status and residuals.
+    Info(bake::info::InfoArgs),
+    /// Re-solve entries of a library and fail (exit 3) when any drifted past the tolerances.
+    Check(bake::check::CheckArgs),
 }
 
 fn main() {
     let cli = Cli::parse();
     let result = match &cli.command {
-        Command::Robot(a) => cli::robot_cmd::run(a),
+        Some(Command::Robot(a)) => cli::robot_cmd::run(a),
+        Some(Command::Merge(a)) => bake::merge::run(a),
+        Some(Command::Info(a)) => bake::info::run(a),
+        Some(Command::Check(a)) => bake::check::run(a),
+        None => bake::run::run(&cli.bake),
     };
     exit_with("ocp-bake", result)
 }

@@ -1,0 +1,139 @@
+//! `ocp-bake info LIB [--json]`: what a library holds.
+
+use super::spec::cost_name;
+use crate::common::{CliError, EXIT_OK, fmt_num};
+use clap::Args;
+use library::{Entry, EntryStatus};
+use serde_json::json;
+use std::path::PathBuf;
+
+/// Flags of `ocp-bake info`.
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// Library file.
+    #[arg(value_name = "LIB")]
+    pub library: PathBuf,
+    /// Print one JSON document instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn entry_json(e: &Entry) -> serde_json::Value {
+    let (status, reason) = match &e.status {
+        EntryStatus::Solved => ("solved", None),
+        EntryStatus::Failed { reason } => ("failed", Some(reason.clone())),
+    };
+    let p = &e.problem;
+    json!({
+        "name": e.name,
+        "problem": {
+            "start": p.start, "end": p.end, "tf": p.tf, "cost": cost_name(p.cost),
+            "intervals": p.intervals, "time_weight": p.time_weight,
+        },
+        "problem_hash": hex(&e.problem_hash),
+        "status": status,
+        "reason": reason,
+        "solver_status": e.solve.status,
+        "sqp_iterations": e.solve.sqp_iterations,
+        "qp_iterations": e.solve.qp_iterations,
+        "objective": e.solve.objective,
+        "max_defect": e.solve.max_defect,
+        "kkt_residual": e.solve.kkt_residual,
+        "nodes": e.trajectory.as_ref().map_or(0, |t| t.t.len()),
+        "interval_summaries": e.intervals.len(),
+    })
+}
+
+/// Runs `ocp-bake info`.
+pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
+    let bytes = std::fs::read(&args.library).map_err(|source| {
+        CliError::input(
+            library::LibraryError::Read {
+                path: args.library.display().to_string(),
+                source,
+            }
+            .to_string(),
+        )
+    })?;
+    let lib = library::format::from_bytes(&bytes, &args.library.display().to_string())
+        .map_err(|e| CliError::input(e.to_string()))?;
+    let version = library::file_version(&bytes).expect("a library that decoded has a header");
+    let solved = lib
+        .entries
+        .iter()
+        .filter(|e| e.status == EntryStatus::Solved)
+        .count();
+    if args.json {
+        let doc = json!({
+            "file": args.library.display().to_string(),
+            "format_version": version,
+            "robot": lib.robot_name,
+            "robot_fingerprint": hex(&lib.robot_fingerprint),
+            "solved": solved,
+            "failed": lib.entries.len() - solved,
+            "entries": lib.entries.iter().map(entry_json).collect::<Vec<_>>(),
+        });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&doc).map_err(|e| CliError::internal(e.to_string()))?
+        );
+        return Ok(EXIT_OK);
+    }
+    println!("library {} (format version {version})", args.library.display());
+    println!(
+        "robot {} (fingerprint {})",
+        lib.robot_name,
+        hex(&lib.robot_fingerprint[..8])
+    );
+    println!(
+        "{} entries: {solved} solved, {} failed",
+        lib.entries.len(),
+        lib.entries.len() - solved
+    );
+    let w = lib.entries.iter().map(|e| e.name.len()).max().unwrap_or(4).max(5);
+    println!(
+        "{:<w$}  {:>5} {:>4} {:<20} {:<34} {:<7} {:>13} {:>10} {:>10}",
+        "entry",
+        "tf",
+        "N",
+        "cost",
+        "end (x, y, phi, xd, yd, phid)",
+        "status",
+        "objective",
+        "max defect",
+        "KKT rel"
+    );
+    for e in &lib.entries {
+        let p = &e.problem;
+        let end = p
+            .end
+            .iter()
+            .map(|v| format!("{v:.3}"))
+            .collect::<Vec<_>>()
+            .join(",");
+        let st = if e.status == EntryStatus::Solved {
+            "solved"
+        } else {
+            "FAILED"
+        };
+        println!(
+            "{:<w$}  {:>5} {:>4} {:<20} {:<34} {st:<7} {:>13} {:>10} {:>10}",
+            e.name,
+            p.tf,
+            p.intervals,
+            cost_name(p.cost),
+            end,
+            fmt_num(e.solve.objective, 6),
+            format!("{:.2e}", e.solve.max_defect),
+            format!("{:.2e}", e.solve.kkt_residual),
+        );
+        if let EntryStatus::Failed { reason } = &e.status {
+            println!("{:<w$}  reason: {reason}", "");
+        }
+    }
+    Ok(EXIT_OK)
+}

@@ -1,0 +1,13 @@
+//! `ocp-bake`'s offline commands: bake a spec into a library (in parallel, resumable,
+//! sharded), merge shards, list a library, and check a library against its spec.
+//!
+//! The modules parse and validate ([`spec`]), call the collocation and SQP crates ([`solve`]),
+//! and print; no mathematics lives here.
+
+pub mod check;
+pub mod info;
+pub mod merge;
+pub mod output;
+pub mod run;
+pub mod solve;
+pub mod spec;

@@ -1,0 +1,606 @@
+//! The bake spec: one TOML schema for a single problem and for a batch.
+//!
+//! ```toml
+//! robot = "planar3.toml"            # robot file, relative to this spec
+//!
+//! [solver]                           # optional
+//! max_iter = 200                     # SQP iteration limit
+//!
+//! [defaults]                         # optional: fills what a [[problem]] or [[grid]] leaves out
+//! tf = 1.0                           # motion time (s), > 0
+//! intervals = 40                     # collocation intervals N, >= 2 (default 40)
+//! cost = "effort-above-gravity"      # or "effort" (default effort-above-gravity)
+//! time_weight = 0.5                  # optional: free tf with cost J + w tf
+//! start = { position = [0.0, 0.30, 0.7853981633974483] }            # velocity defaults to rest
+//! end = { position = [-0.18, 0.46, 0.785], velocity = [-0.4, 0.4, 0.08] }
+//!
+//! [[problem]]                        # one entry; any key of [defaults] may be given here
+//! name = "paper"
+//!
+//! [[grid]]                           # the product of its lists, around the centre `end`
+//! name = "around-paper"              # entry names are "<name>/tf=../<cost>/dx=../..."
+//! tf = [0.8, 1.0]                    # lists; each defaults to the single [defaults] value
+//! cost = ["effort-above-gravity", "effort"]
+//! end_dx = [-0.04, 0.0, 0.04]        # offsets of the end position (m, m, rad)
+//! end_dy = [0.0]
+//! end_dphi = [0.0]
+//! end_velocity_scale = [0.5, 1.0]    # factors of the centre end velocity
+//! ```
+//!
+//! Entry order (the library's order) is every `[[problem]]` in file order, then every
+//! `[[grid]]` in file order, each grid expanded with `tf` outermost, then `cost`, `end_dx`,
+//! `end_dy`, `end_dphi`, `end_velocity_scale` innermost.
+//!
+//! Parsing uses serde with `deny_unknown_fields` everywhere and `toml::Spanned` values, so that
+//! every error is one line naming the file, the line and the key.
+
+use crate::common::CliError;
+use library::{CostKind, Problem};
+use robot::Planar3;
+use serde::Deserialize;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
+
+/// The SQP iteration limit when `[solver] max_iter` is not given.
+pub const DEFAULT_MAX_ITER: usize = 200;
+/// Smallest grid accepted: N = 1 has no interior node, so no path constraint is ever checked.
+pub const MIN_INTERVALS: i64 = 2;
+/// Largest grid accepted: beyond this a typo (4000 for 40) would run for hours.
+pub const MAX_INTERVALS: i64 = 2000;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSpec {
+    robot: Spanned<String>,
+    #[serde(default)]
+    solver: RawSolver,
+    #[serde(default)]
+    defaults: RawDefaults,
+    #[serde(default)]
+    problem: Vec<RawProblem>,
+    #[serde(default)]
+    grid: Vec<RawGrid>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSolver {
+    max_iter: Option<Spanned<i64>>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+enum RawCost {
+    EffortAboveGravity,
+    Effort,
+}
+
+impl RawCost {
+    fn kind(self) -> CostKind {
+        match self {
+            RawCost::EffortAboveGravity => CostKind::EffortAboveGravity,
+            RawCost::Effort => CostKind::Effort,
+        }
+    }
+}
+
+/// The config spelling of a cost (also used in generated entry names).
+pub fn cost_name(c: CostKind) -> &'static str {
+    match c {
+        CostKind::EffortAboveGravity => "effort-above-gravity",
+        CostKind::Effort => "effort",
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawState {
+    position: Spanned<[f64; 3]>,
+    velocity: Option<Spanned<[f64; 3]>>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDefaults {
+    start: Option<Spanned<RawState>>,
+    end: Option<Spanned<RawState>>,
+    tf: Option<Spanned<f64>>,
+    intervals: Option<Spanned<i64>>,
+    cost: Option<Spanned<RawCost>>,
+    time_weight: Option<Spanned<f64>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawProblem {
+    name: Spanned<String>,
+    start: Option<Spanned<RawState>>,
+    end: Option<Spanned<RawState>>,
+    tf: Option<Spanned<f64>>,
+    intervals: Option<Spanned<i64>>,
+    cost: Option<Spanned<RawCost>>,
+    time_weight: Option<Spanned<f64>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGrid {
+    name: Spanned<String>,
+    start: Option<Spanned<RawState>>,
+    end: Option<Spanned<RawState>>,
+    tf: Option<Spanned<Vec<f64>>>,
+    cost: Option<Spanned<Vec<RawCost>>>,
+    intervals: Option<Spanned<i64>>,
+    time_weight: Option<Spanned<f64>>,
+    end_dx: Option<Spanned<Vec<f64>>>,
+    end_dy: Option<Spanned<Vec<f64>>>,
+    end_dphi: Option<Spanned<Vec<f64>>>,
+    end_velocity_scale: Option<Spanned<Vec<f64>>>,
+}
+
+/// Settings of the SQP that change a solve's result (and so enter the problem hash).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SolverConfig {
+    /// SQP iteration limit.
+    pub max_iter: usize,
+}
+
+impl SolverConfig {
+    /// The SQP settings of a bake: SPEC §3's tolerances, this iteration limit and no wall-clock
+    /// limit (a time limit would make the result depend on the machine's load).
+    pub fn settings(&self) -> sqp::SqpSettings {
+        sqp::SqpSettings::default()
+            .max_iter(self.max_iter)
+            .tol_feas(1e-8)
+            .tol_opt(1e-6)
+            .max_time(None)
+    }
+
+    /// The text hashed into every problem hash: every setting that changes the result.
+    pub fn tag(&self) -> String {
+        format!(
+            "sqp max_iter={} tol_feas=1e-8 tol_opt=1e-6 tol_compl=1e-6",
+            self.max_iter
+        )
+    }
+}
+
+/// One problem of the spec, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpecEntry {
+    /// Entry name (unique in the spec).
+    pub name: String,
+    /// The problem.
+    pub problem: Problem,
+    /// [`library::problem_hash`] of the problem on the spec's robot and solver.
+    pub hash: [u8; 32],
+    /// Line of the spec that defines it (for messages).
+    pub line: usize,
+}
+
+/// A validated bake spec.
+#[derive(Debug, Clone)]
+pub struct BakeSpec {
+    /// The spec file.
+    pub path: PathBuf,
+    /// The robot file it names.
+    pub robot_path: PathBuf,
+    /// The robot.
+    pub arm: Planar3,
+    /// The robot's fingerprint.
+    pub fingerprint: [u8; 32],
+    /// Solver settings.
+    pub solver: SolverConfig,
+    /// Every entry, in spec order.
+    pub entries: Vec<SpecEntry>,
+}
+
+/// Where a value came from, for one-line errors `file:line: key: message`.
+struct Ctx<'a> {
+    file: String,
+    text: &'a str,
+}
+
+impl Ctx<'_> {
+    fn line(&self, span: &Range<usize>) -> usize {
+        self.text[..span.start.min(self.text.len())].matches('\n').count() + 1
+    }
+
+    fn err(&self, span: &Range<usize>, key: &str, msg: impl std::fmt::Display) -> CliError {
+        CliError::input(format!("{}:{}: `{key}`: {msg}", self.file, self.line(span)))
+    }
+}
+
+/// A value together with its key path and span, resolved from a problem, grid or [defaults].
+struct Val<T> {
+    value: T,
+    key: String,
+    span: Range<usize>,
+}
+
+fn pick<T: Clone>(
+    own: &Option<Spanned<T>>,
+    own_key: &str,
+    def: &Option<Spanned<T>>,
+    def_key: &str,
+) -> Option<Val<T>> {
+    match (own, def) {
+        (Some(v), _) => Some(Val {
+            value: v.get_ref().clone(),
+            key: own_key.into(),
+            span: v.span(),
+        }),
+        (None, Some(v)) => Some(Val {
+            value: v.get_ref().clone(),
+            key: def_key.into(),
+            span: v.span(),
+        }),
+        (None, None) => None,
+    }
+}
+
+fn finite3(ctx: &Ctx, v: &Spanned<[f64; 3]>, key: &str) -> Result<[f64; 3], CliError> {
+    let a = *v.get_ref();
+    if let Some(i) = a.iter().position(|x| !x.is_finite()) {
+        return Err(ctx.err(
+            &v.span(),
+            key,
+            format!("component {} is {}; give finite numbers", i + 1, a[i]),
+        ));
+    }
+    Ok(a)
+}
+
+/// A boundary state, checked finite and reachable (robot IK on the elbow branch, inside the
+/// workspace).
+fn state(ctx: &Ctx, arm: &Planar3, s: &Val<RawState>, what: &str) -> Result<[f64; 6], CliError> {
+    let raw = &s.value;
+    let pkey = format!("{}.position", s.key);
+    let p = finite3(ctx, &raw.position, &pkey)?;
+    let v = match &raw.velocity {
+        Some(v) => finite3(ctx, v, &format!("{}.velocity", s.key))?,
+        None => [0.0; 3],
+    };
+    arm.inverse_kinematics(&p).map_err(|e| {
+        let fix = match e {
+            robot::IkError::Unreachable { .. } => "move it within the arm's reach",
+            robot::IkError::OutsideWorkspace { .. } => "move it so that the elbow stays inside the workspace",
+        };
+        ctx.err(
+            &raw.position.span(),
+            &pkey,
+            format!("{what} pose ({}, {}, {}): {e}; {fix}", p[0], p[1], p[2]),
+        )
+    })?;
+    Ok([p[0], p[1], p[2], v[0], v[1], v[2]])
+}
+
+fn check_tf(ctx: &Ctx, v: f64, key: &str, span: &Range<usize>) -> Result<f64, CliError> {
+    if !(v.is_finite() && v > 0.0) {
+        return Err(ctx.err(
+            span,
+            key,
+            format!("motion time tf = {v} must be a finite number > 0"),
+        ));
+    }
+    Ok(v)
+}
+
+fn check_intervals(ctx: &Ctx, v: Option<Val<i64>>) -> Result<usize, CliError> {
+    match v {
+        None => Ok(collocation::DEFAULT_INTERVALS),
+        Some(v) if (MIN_INTERVALS..=MAX_INTERVALS).contains(&v.value) => Ok(v.value as usize),
+        Some(v) => Err(ctx.err(
+            &v.span,
+            &v.key,
+            format!(
+                "intervals N = {} must be in [{MIN_INTERVALS}, {MAX_INTERVALS}]",
+                v.value
+            ),
+        )),
+    }
+}
+
+fn check_weight(ctx: &Ctx, v: Option<Val<f64>>) -> Result<Option<f64>, CliError> {
+    match v {
+        None => Ok(None),
+        Some(v) if v.value.is_finite() && v.value >= 0.0 => Ok(Some(v.value)),
+        Some(v) => Err(ctx.err(
+            &v.span,
+            &v.key,
+            format!("time_weight = {} must be a finite number >= 0", v.value),
+        )),
+    }
+}
+
+fn check_name(ctx: &Ctx, name: &Spanned<String>, key: &str) -> Result<String, CliError> {
+    let n = name.get_ref();
+    if n.trim().is_empty() || n.chars().any(char::is_control) || n.trim() != n {
+        return Err(ctx.err(
+            &name.span(),
+            key,
+            format!("name {n:?} must be non-empty, without control characters or surrounding blanks"),
+        ));
+    }
+    Ok(n.clone())
+}
+
+fn required<T>(ctx: &Ctx, v: Option<T>, key: &str, span: &Range<usize>) -> Result<T, CliError> {
+    v.ok_or_else(|| ctx.err(span, key, "missing; set it here or in [defaults]"))
+}
+
+fn list(
+    ctx: &Ctx,
+    v: &Option<Spanned<Vec<f64>>>,
+    key: &str,
+    default: f64,
+) -> Result<(Vec<f64>, bool), CliError> {
+    match v {
+        None => Ok((vec![default], false)),
+        Some(s) => {
+            let l = s.get_ref();
+            if l.is_empty() {
+                return Err(ctx.err(&s.span(), key, "the list is empty; give at least one value"));
+            }
+            if let Some(x) = l.iter().find(|x| !x.is_finite()) {
+                return Err(ctx.err(&s.span(), key, format!("{x} is not finite; give finite numbers")));
+            }
+            Ok((l.clone(), true))
+        }
+    }
+}
+
+impl BakeSpec {
+    /// Reads and validates a spec file.
+    pub fn from_file(path: &Path) -> Result<BakeSpec, CliError> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            CliError::input(format!(
+                "{}: cannot read the spec ({e}); check the path",
+                path.display()
+            ))
+        })?;
+        Self::from_toml(&text, path)
+    }
+
+    /// Parses and validates spec TOML read from `path` (the robot path is relative to it).
+    pub fn from_toml(text: &str, path: &Path) -> Result<BakeSpec, CliError> {
+        let ctx = Ctx {
+            file: path.display().to_string(),
+            text,
+        };
+        let raw: RawSpec = toml::from_str(text).map_err(|e| {
+            let msg = e.message().trim().replace('\n', " ");
+            match e.span() {
+                Some(s) => CliError::input(format!("{}:{}: {msg}", ctx.file, ctx.line(&s))),
+                None => CliError::input(format!("{}: {msg}", ctx.file)),
+            }
+        })?;
+
+        let robot_path = path.parent().unwrap_or(Path::new("")).join(raw.robot.get_ref());
+        let robot_spec = robot::RobotSpec::from_file(&robot_path)
+            .map_err(|e| ctx.err(&raw.robot.span(), "robot", e.to_string().replace('\n', " ")))?;
+        let arm = Planar3::from_spec(&robot_spec);
+        let fingerprint = library::robot_fingerprint(&arm);
+
+        let max_iter = match &raw.solver.max_iter {
+            None => DEFAULT_MAX_ITER,
+            Some(v) if (1..=100_000).contains(v.get_ref()) => *v.get_ref() as usize,
+            Some(v) => {
+                return Err(ctx.err(
+                    &v.span(),
+                    "solver.max_iter",
+                    format!("{} must be in [1, 100000]", v.get_ref()),
+                ));
+            }
+        };
+        let solver = SolverConfig { max_iter };
+        let tag = solver.tag();
+        let d = &raw.defaults;
+        if let Some(tf) = &d.tf {
+            check_tf(&ctx, *tf.get_ref(), "defaults.tf", &tf.span())?;
+        }
+
+        let mut entries: Vec<SpecEntry> = Vec::new();
+        let mut push = |ctx: &Ctx, name: String, problem: Problem, span: &Range<usize>, key: &str| {
+            if let Some(other) = entries.iter().find(|e| e.name == name) {
+                return Err(ctx.err(
+                    span,
+                    key,
+                    format!(
+                        "entry name {name:?} is already used on line {}; names must be unique",
+                        other.line
+                    ),
+                ));
+            }
+            let hash = library::problem_hash(&problem, &fingerprint, &tag);
+            entries.push(SpecEntry {
+                name,
+                problem,
+                hash,
+                line: ctx.line(span),
+            });
+            Ok(())
+        };
+
+        for (i, p) in raw.problem.iter().enumerate() {
+            let k = |f: &str| format!("problem[{i}].{f}");
+            let name = check_name(&ctx, &p.name, &k("name"))?;
+            let at = p.name.span();
+            let start = required(
+                &ctx,
+                pick(&p.start, &k("start"), &d.start, "defaults.start"),
+                &k("start"),
+                &at,
+            )?;
+            let end = required(
+                &ctx,
+                pick(&p.end, &k("end"), &d.end, "defaults.end"),
+                &k("end"),
+                &at,
+            )?;
+            let tf = required(&ctx, pick(&p.tf, &k("tf"), &d.tf, "defaults.tf"), &k("tf"), &at)?;
+            let problem = Problem {
+                start: state(&ctx, &arm, &start, "start")?,
+                end: state(&ctx, &arm, &end, "end")?,
+                tf: check_tf(&ctx, tf.value, &tf.key, &tf.span)?,
+                cost: pick(&p.cost, "", &d.cost, "").map_or(CostKind::EffortAboveGravity, |c| c.value.kind()),
+                intervals: check_intervals(
+                    &ctx,
+                    pick(&p.intervals, &k("intervals"), &d.intervals, "defaults.intervals"),
+                )?,
+                time_weight: check_weight(
+                    &ctx,
+                    pick(
+                        &p.time_weight,
+                        &k("time_weight"),
+                        &d.time_weight,
+                        "defaults.time_weight",
+                    ),
+                )?,
+            };
+            push(&ctx, name, problem, &at, &k("name"))?;
+        }
+
+        for (i, g) in raw.grid.iter().enumerate() {
+            let k = |f: &str| format!("grid[{i}].{f}");
+            let gname = check_name(&ctx, &g.name, &k("name"))?;
+            let at = g.name.span();
+            let start = required(
+                &ctx,
+                pick(&g.start, &k("start"), &d.start, "defaults.start"),
+                &k("start"),
+                &at,
+            )?;
+            let end = required(
+                &ctx,
+                pick(&g.end, &k("end"), &d.end, "defaults.end"),
+                &k("end"),
+                &at,
+            )?;
+            let start_state = state(&ctx, &arm, &start, "start")?;
+            let centre = state(&ctx, &arm, &end, "end")?;
+            let tfs: Vec<(f64, Range<usize>)> = match (&g.tf, &d.tf) {
+                (Some(l), _) => {
+                    if l.get_ref().is_empty() {
+                        return Err(ctx.err(
+                            &l.span(),
+                            &k("tf"),
+                            "the list is empty; give at least one value",
+                        ));
+                    }
+                    l.get_ref().iter().map(|v| (*v, l.span())).collect()
+                }
+                (None, Some(v)) => vec![(*v.get_ref(), v.span())],
+                (None, None) => return Err(ctx.err(&at, &k("tf"), "missing; set it here or in [defaults]")),
+            };
+            for (tf, span) in &tfs {
+                check_tf(&ctx, *tf, &k("tf"), span)?;
+            }
+            let costs: Vec<CostKind> = match (&g.cost, &d.cost) {
+                (Some(l), _) if l.get_ref().is_empty() => {
+                    return Err(ctx.err(
+                        &l.span(),
+                        &k("cost"),
+                        "the list is empty; give at least one value",
+                    ));
+                }
+                (Some(l), _) => l.get_ref().iter().map(|c| c.kind()).collect(),
+                (None, Some(c)) => vec![c.get_ref().kind()],
+                (None, None) => vec![CostKind::EffortAboveGravity],
+            };
+            let intervals = check_intervals(
+                &ctx,
+                pick(&g.intervals, &k("intervals"), &d.intervals, "defaults.intervals"),
+            )?;
+            let time_weight = check_weight(
+                &ctx,
+                pick(
+                    &g.time_weight,
+                    &k("time_weight"),
+                    &d.time_weight,
+                    "defaults.time_weight",
+                ),
+            )?;
+            let (dxs, show_dx) = list(&ctx, &g.end_dx, &k("end_dx"), 0.0)?;
+            let (dys, show_dy) = list(&ctx, &g.end_dy, &k("end_dy"), 0.0)?;
+            let (dphis, show_dphi) = list(&ctx, &g.end_dphi, &k("end_dphi"), 0.0)?;
+            let (scales, show_vs) = list(&ctx, &g.end_velocity_scale, &k("end_velocity_scale"), 1.0)?;
+            let end_span = end.value.position.span();
+            for &(tf, _) in &tfs {
+                for &cost in &costs {
+                    for &dx in &dxs {
+                        for &dy in &dys {
+                            for &dphi in &dphis {
+                                for &vs in &scales {
+                                    // The name lists every axis the grid spells out, so that it
+                                    // stays the same when another axis gains a value.
+                                    let mut name = format!("{gname}/tf={tf}/{}", cost_name(cost));
+                                    if show_dx {
+                                        name += &format!("/dx={dx:+}");
+                                    }
+                                    if show_dy {
+                                        name += &format!("/dy={dy:+}");
+                                    }
+                                    if show_dphi {
+                                        name += &format!("/dphi={dphi:+}");
+                                    }
+                                    if show_vs {
+                                        name += &format!("/vs={vs}");
+                                    }
+                                    let e = [
+                                        centre[0] + dx,
+                                        centre[1] + dy,
+                                        centre[2] + dphi,
+                                        centre[3] * vs,
+                                        centre[4] * vs,
+                                        centre[5] * vs,
+                                    ];
+                                    let pose = [e[0], e[1], e[2]];
+                                    arm.inverse_kinematics(&pose).map_err(|err| {
+                                        ctx.err(
+                                            &end_span,
+                                            &k("end"),
+                                            format!(
+                                                "grid entry {name:?}: end pose ({}, {}, {}): {err}; shrink the offsets or move the centre",
+                                                pose[0], pose[1], pose[2]
+                                            ),
+                                        )
+                                    })?;
+                                    let problem = Problem {
+                                        start: start_state,
+                                        end: e,
+                                        tf,
+                                        cost,
+                                        intervals,
+                                        time_weight,
+                                    };
+                                    push(&ctx, name, problem, &at, &k("name"))?;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if entries.is_empty() {
+            return Err(CliError::input(format!(
+                "{}: the spec defines no entry; add a [[problem]] or a [[grid]] table",
+                ctx.file
+            )));
+        }
+        Ok(BakeSpec {
+            path: path.to_path_buf(),
+            robot_path,
+            arm,
+            fingerprint,
+            solver,
+            entries,
+        })
+    }
+
+    /// The entry with `name`, if the spec has it.
+    pub fn entry(&self, name: &str) -> Option<&SpecEntry> {
+        self.entries.iter().find(|e| e.name == name)
+    }
+}
