@@ -1,0 +1,70 @@
+//! `ocp-bake info` and `ocp-bake check`, and --strict.
+mod bake_util;
+use bake_util::*;
+
+#[test]
+fn info_json_lists_the_entries() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = write(d.path(), "s.toml", &small_spec(""));
+    let out = d.path().join("o.lib");
+    bake(&spec, &out, &[]);
+    let (so, _) = run_ok(&["info", out.to_str().unwrap(), "--json"], 0);
+    let doc: serde_json::Value = serde_json::from_str(&so).unwrap();
+    assert_eq!(doc["robot"], "planar3");
+    assert_eq!(doc["format_version"], library::format::FORMAT_VERSION);
+    let entries = doc["entries"].as_array().unwrap();
+    assert_eq!(entries.len(), 4);
+    assert_eq!(entries[0]["name"], "t/tf=1/effort-above-gravity/dx=+0");
+    assert_eq!(entries[2]["problem"]["cost"], "effort");
+    assert_eq!(entries[0]["problem"]["intervals"], 10);
+    for e in entries {
+        assert!(e["status"] == "solved" || e["status"] == "failed");
+        assert!(e["objective"].is_number() || e["status"] == "failed");
+    }
+    // and the table form names every entry
+    let (so, _) = run_ok(&["info", out.to_str().unwrap()], 0);
+    assert!(
+        so.contains("robot planar3") && so.contains("t/tf=1/effort/dx=+0.02"),
+        "{so}"
+    );
+}
+
+#[test]
+fn check_passes_on_a_fresh_bake_and_fails_on_a_tampered_one() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = write(d.path(), "s.toml", &small_spec(""));
+    let out = d.path().join("o.lib");
+    bake(&spec, &out, &["--strict"]);
+    let (spec_s, out_s) = (spec.to_str().unwrap(), out.to_str().unwrap());
+    let (so, _) = run_ok(&["check", out_s, "--config", spec_s], 0);
+    assert!(so.contains("check passed: 4 of 4"), "{so}");
+    let (so, _) = run_ok(&["check", out_s, "--config", spec_s, "--sample", "2"], 0);
+    assert!(so.contains("check passed: 2 of 4"), "{so}");
+
+    // one torque moved by 1e-3 tau_max: past the 1e-5 tau_max tolerance
+    let lib = library::read(&out).unwrap();
+    let mut t = lib.clone();
+    let traj = t.entries[3].trajectory.as_mut().unwrap();
+    traj.tau[5][1] += 1e-3 * 15.0;
+    let bad = d.path().join("tau.lib");
+    library::write(&bad, &t).unwrap();
+    let (so, se) = run_ok(&["check", bad.to_str().unwrap(), "--config", spec_s], 3);
+    assert!(
+        so.contains("DRIFT  t/tf=1/effort/dx=+0.02") && so.contains("torques"),
+        "{so}"
+    );
+    assert!(se.contains("check failed"), "{se}");
+
+    // an objective moved by 1e-4 relative
+    let mut o = lib.clone();
+    o.entries[0].solve.objective *= 1.0 + 1e-4;
+    library::write(&bad, &o).unwrap();
+    let (so, _) = run_ok(&["check", bad.to_str().unwrap(), "--config", spec_s], 3);
+    assert!(so.contains("objective"), "{so}");
+
+    // a library that lacks an entry of the spec
+    let mut short = lib.clone();
+    short.entries.pop();
+    library::write(&bad, &short).unwrap();
+    run_ok(&["check", bad.to_str().unwrap(), "--config", spec_s], 3);
+}
