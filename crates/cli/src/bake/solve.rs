@@ -75,12 +75,11 @@ fn status_words(s: &sqp::SolveStatus, max_iter: usize) -> String {
     }
 }
 
-/// The per-interval precomputation of the online stage (`deform::summarize_intervals`), kept
-/// in this one function so that the bake does not depend on how deform computes it.
-///
-/// Until `deform` exports `summarize_intervals` this returns no summaries; re-bake when it does.
-pub fn summarize_intervals(_arm: &Planar3, _traj: &Trajectory) -> Result<Vec<IntervalSummary>, String> {
-    Ok(Vec::new())
+/// The per-interval precomputation of the online stage (`deform::summarize_intervals`: sups of
+/// the stored velocity and acceleration and an enclosure of q on each interval), kept in this
+/// one function so that bake and check compute it the same way.
+pub fn summarize_intervals(arm: &Planar3, traj: &Trajectory) -> Result<Vec<IntervalSummary>, String> {
+    deform::summarize_intervals(arm, traj).map_err(|e| e.to_string())
 }
 
 fn failed_entry(spec: &SpecEntry, reason: String, solve: SolveRecord) -> Entry {
