@@ -1,0 +1,744 @@
+//! The feasibility check of §V on the superimposed grid: bounds (20)-(21) on the deformed
+//! motion, the tracking error (32)-(33) and the torque (34), the paper's way and soundly.
+//!
+//! # Per interval of the superimposed grid
+//!
+//! 1. Task space, two bounds per component. (a) The paper's (20) with SPEC §5's 1/Delta
+//!    factors: the stored part's sup from the offline [`IntervalSummary`] (times r, r^2 for
+//!    the time scaling) plus the max |Bernstein coefficient| of delta' (resp. delta'') on the
+//!    interval. (b) The exact sup of |x_s' + delta'| (a quadratic: ends and vertex) and of
+//!    |x_s'' + delta''| (linear: ends).
+//! 2. Joint space. (21) with the global s_max and j_max = jdot_rate s_max |xdot_d|; and the
+//!    local mode: interval IK of the task box (Bernstein hull of x_d) gives a q box, over
+//!    which qdot = J^-1 xdot and qddot = J^-1 (xddot - Jdot qdot) are interval expressions.
+//!    The same interval IK proves q2 in the workspace on the whole interval (the kinematic
+//!    check), bisecting in time when a box is too wide.
+//! 3. Tracking. |w_i| <= d_bar m_inv_i, globally or (local constants) over the interval's
+//!    q box widened by the global |e| bound, as a running maximum in time (e(t) depends on
+//!    all of w on [0, t]); then the L1 impulse-response bounds of [`crate::tracking`].
+//! 4. Torque. (a) The paper's scalar (34) with the global constants (and its per-joint
+//!    form); (b) per joint, soundly: the commanded torque
+//!    tau = M(q)(qddot_d + u) + C(q, qdot) qdot + G(q) + F(qdot), q = q_d - e,
+//!    qdot = qdot_d - edot, is one interval expression
+//!    `arm.inverse_dynamics::<Interval>(Q + E, Qdot + Edot, Qddot + U)` over the interval's
+//!    boxes, which keeps the correlations inside the dynamics. Where its enclosure is wide
+//!    (`split_tolerance`) the interval is bisected in time, down to `split_depth`.
+//!
+//! # Soundness of (b)
+//!
+//! Every enclosure is an interval evaluation of the exact reference defined in
+//! [`crate::lte`]: Bernstein hulls and exact polynomial ranges in outward-rounded interval
+//! arithmetic, robot's interval IK, Jacobian, inverse kinematics and dynamics (sound over
+//! boxes by the inclusion property). The tracking error enters as boxes containing every
+//! e(t), edot(t), u(t) the bounded disturbance can cause. So for every disturbance with
+//! |tau_d,i| <= d_bar the commanded torque lies inside the reported bound on every interval.
+
+use crate::closed::{ClosedForm, Trig};
+use crate::constants::{Abs, WorkspaceConstants, inverse3};
+use crate::error::DeformError;
+use crate::grid::{GridInterval, SuperimposedGrid};
+use crate::ik::task_box_ik;
+use crate::lte::{Deformed, Goal, retarget};
+use crate::poly::{CubicI, diff, max_mag};
+use crate::stored::StoredTrajectory;
+use crate::tracking::{ErrorGains, Gains, paper_error_bounds, tracking_bounds};
+use robot::{Interval, Planar3, solve3};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// Which bound decides the verdict (both are always computed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum BoundKind {
+    /// The paper's scalar (34) with the global constants, against every joint's limit.
+    Paper,
+    /// The per-joint sound interval bound (the default).
+    #[default]
+    Sound,
+}
+
+/// Settings of a check (defaults: K = 16, the paper's gains, d_bar = 0.01 N m, sound bound,
+/// local constants on, split depth 2 with tolerance 5 % of tau_max, kinematic depth 8).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Settings {
+    /// K, the number of equal deformation segments of the superimposed grid.
+    pub segments: usize,
+    /// PD gains of the outer loop.
+    pub gains: Gains,
+    /// Bound d_bar on every component of the disturbance torque (N m).
+    pub d_bar: f64,
+    /// Which bound decides.
+    pub bound_kind: BoundKind,
+    /// Bound |w| = |M^-1 tau_d| over each interval's q box instead of globally.
+    pub local_constants: bool,
+    /// Largest bisection depth of one grid interval for the torque bound (0: one interval
+    /// evaluation per grid interval).
+    pub split_depth: u32,
+    /// Bisect while some joint's torque enclosure is wider than this fraction of its limit.
+    pub split_tolerance: f64,
+    /// Largest bisection depth to prove the workspace by interval IK.
+    pub kinematic_depth: u32,
+    /// Which interval evaluation of the kinematics and dynamics to use.
+    pub evaluator: Evaluator,
+}
+
+/// How the joint-space boxes and the torque are evaluated in interval arithmetic (both
+/// sound; they enclose the same functions).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Evaluator {
+    /// The closed form of [`crate::closed`]: every sine and cosine once per box, J^-1
+    /// through the wrist with det J = l1 l2 sin q2, the tracking error as Lipschitz
+    /// widening of the trigonometric enclosures. About ten times faster and tighter.
+    #[default]
+    Closed,
+    /// robot's generic interval code: `Planar3::jacobian`, `solve3`,
+    /// `inverse_acceleration`, `inverse_dynamics` over the boxes (Q + E, Qdot + Edot,
+    /// Qddot + U).
+    Robot,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            segments: 16,
+            gains: Gains::PAPER,
+            d_bar: 0.01,
+            bound_kind: BoundKind::Sound,
+            local_constants: true,
+            split_depth: 2,
+            split_tolerance: 0.05,
+            kinematic_depth: 8,
+            evaluator: Evaluator::Closed,
+        }
+    }
+}
+
+impl Settings {
+    /// Sets K.
+    pub fn segments(mut self, k: usize) -> Self {
+        self.segments = k;
+        self
+    }
+    /// Sets the PD gains.
+    pub fn gains(mut self, g: Gains) -> Self {
+        self.gains = g;
+        self
+    }
+    /// Sets d_bar.
+    pub fn d_bar(mut self, d: f64) -> Self {
+        self.d_bar = d;
+        self
+    }
+    /// Sets which bound decides.
+    pub fn bound_kind(mut self, k: BoundKind) -> Self {
+        self.bound_kind = k;
+        self
+    }
+    /// Switches the local constants on or off.
+    pub fn local_constants(mut self, on: bool) -> Self {
+        self.local_constants = on;
+        self
+    }
+    /// Sets the split depth and tolerance of the torque bound.
+    pub fn split(mut self, depth: u32, tolerance: f64) -> Self {
+        self.split_depth = depth;
+        self.split_tolerance = tolerance;
+        self
+    }
+    /// Sets the interval evaluator.
+    pub fn evaluator(mut self, e: Evaluator) -> Self {
+        self.evaluator = e;
+        self
+    }
+    /// Sets the kinematic bisection depth.
+    pub fn kinematic_depth(mut self, depth: u32) -> Self {
+        self.kinematic_depth = depth;
+        self
+    }
+
+    fn validate(&self) -> Result<(), DeformError> {
+        let bad = |name, value: f64, problem| Err(DeformError::BadSetting { name, value, problem });
+        if self.segments == 0 || self.segments > 1 << 16 {
+            return bad("segments", self.segments as f64, "must lie in 1..=65536");
+        }
+        if !self.gains.is_valid() {
+            return bad("gains", f64::NAN, "every kp and kv must be finite and > 0");
+        }
+        if !(self.d_bar.is_finite() && self.d_bar >= 0.0) {
+            return bad("d_bar", self.d_bar, "must be a finite number >= 0");
+        }
+        if self.split_depth > 16 {
+            return bad("split_depth", self.split_depth as f64, "must be <= 16");
+        }
+        if !(self.split_tolerance.is_finite() && self.split_tolerance > 0.0) {
+            return bad("split_tolerance", self.split_tolerance, "must be a finite number > 0");
+        }
+        if self.kinematic_depth > 24 {
+            return bad("kinematic_depth", self.kinematic_depth as f64, "must be <= 24");
+        }
+        Ok(())
+    }
+}
+
+/// The (interval, joint) with the smallest relative margin under one bound kind.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Binding {
+    /// Grid interval index.
+    pub interval: usize,
+    /// Joint (0-based).
+    pub joint: usize,
+    /// Interval start (s).
+    pub t0: f64,
+    /// Interval end (s).
+    pub t1: f64,
+    /// The torque bound there (N m).
+    pub bound: f64,
+    /// The joint's limit tau_max (N m).
+    pub tau_max: f64,
+    /// tau_max - bound (N m).
+    pub margin: f64,
+    /// (tau_max - bound) / tau_max.
+    pub relative_margin: f64,
+}
+
+/// The outcome under one bound kind.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct KindVerdict {
+    /// Every bound within its limit and every kinematic check proven.
+    pub feasible: bool,
+    /// Where the margin is smallest.
+    pub binding: Option<Binding>,
+    /// Per joint, the largest bound over the intervals (N m).
+    pub max_bound: [f64; 3],
+}
+
+/// Why a deformed motion is or is not accepted.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub enum Verdict {
+    /// Every torque bound of the deciding kind is within its limit and q2 is proven inside
+    /// the workspace on every interval.
+    #[default]
+    Feasible,
+    /// A torque bound exceeds its limit (the binding one is reported).
+    TorqueLimit {
+        /// Grid interval.
+        interval: usize,
+        /// Joint (0-based).
+        joint: usize,
+    },
+    /// q2 could not be proven inside the workspace on an interval; `certain` when a point
+    /// of the motion is outside (otherwise the proof failed at the bisection depth).
+    Workspace {
+        /// Grid interval.
+        interval: usize,
+        /// Whether a sampled point is outside the workspace.
+        certain: bool,
+    },
+}
+
+/// Everything known about one interval of the superimposed grid.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct IntervalReport {
+    /// Start (s).
+    pub t0: f64,
+    /// End (s).
+    pub t1: f64,
+    /// Stored (optimal) interval index.
+    pub piece: usize,
+    /// Deformation segment index.
+    pub segment: usize,
+    /// (20) with 1/Delta: sup |xdot_d| per component, paper-style bound.
+    pub xd_paper: [f64; 3],
+    /// (20) with 1/Delta^2: sup |xddot_d| per component, paper-style bound.
+    pub xdd_paper: [f64; 3],
+    /// Exact sup |xdot_d| per component (enclosed soundly).
+    pub xd_exact: [f64; 3],
+    /// Exact sup |xddot_d| per component (enclosed soundly).
+    pub xdd_exact: [f64; 3],
+    /// (21): |qdot_d|_inf <= s_max |xdot_d|_inf.
+    pub qd_paper: f64,
+    /// (21): |qddot_d|_inf <= s_max (|xddot_d| + j_max s_max |xdot_d|).
+    pub qdd_paper: f64,
+    /// Local mode: sup |qdot_d,i| from interval IK and J^-1 over the q box.
+    pub qd_local: [f64; 3],
+    /// Local mode: sup |qddot_d,i| (12) over the q box.
+    pub qdd_local: [f64; 3],
+    /// Proven range of q2 (rad).
+    pub q2_range: [f64; 2],
+    /// q2 proven inside the workspace over the whole interval.
+    pub kinematic_ok: bool,
+    /// A sampled point of the interval is outside the workspace (the failure is certain,
+    /// not only unproven at the bisection depth).
+    pub workspace_violated: bool,
+    /// Sound |e_i| bound used (rad).
+    pub e: [f64; 3],
+    /// Sound |edot_i| bound used (rad/s).
+    pub edot: [f64; 3],
+    /// Sound |u_i| bound used (rad/s^2).
+    pub u: [f64; 3],
+    /// The paper's scalar (34) (N m).
+    pub tau_paper: f64,
+    /// The paper-style bound per joint (row constants of (35)) (N m).
+    pub tau_paper_joint: [f64; 3],
+    /// The sound per-joint bound (N m).
+    pub tau_sound: [f64; 3],
+    /// tau_max,i - tau_sound,i (N m).
+    pub margin: [f64; 3],
+    /// (tau_max,i - tau_sound,i) / tau_max,i.
+    pub relative_margin: [f64; 3],
+    /// Interval inverse-dynamics evaluations spent on this interval.
+    pub evaluations: u32,
+}
+
+/// Tracking-error bounds of a query, worst case over the motion.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct TrackingReport {
+    /// Global bound d_bar m_inv_row on |w_i| (rad/s^2).
+    pub w_global: [f64; 3],
+    /// Sound |e_i| from the global |w| (L1 norm of the impulse response).
+    pub e: [f64; 3],
+    /// Sound |edot_i|.
+    pub edot: [f64; 3],
+    /// Sound |u_i| (impulse response of (kv s + kp)/(s^2 + kv s + kp)).
+    pub u: [f64; 3],
+    /// kv |edot| + kp |e|: what u's bound would be term by term.
+    pub u_termwise: [f64; 3],
+    /// The paper's (32) for |e_i| (not sound, SPEC §5).
+    pub e_paper: [f64; 3],
+    /// The paper's (32) for |edot_i|.
+    pub edot_paper: [f64; 3],
+    /// SPEC's fixed (33) for |eddot_i|.
+    pub eddot_paper: [f64; 3],
+}
+
+/// The answer to one query.
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct Report {
+    /// The verdict of the deciding bound kind.
+    pub verdict: Verdict,
+    /// `verdict == Feasible`.
+    pub feasible: bool,
+    /// Which bound kind decided.
+    pub decided_by: BoundKind,
+    /// The sound per-joint bound's outcome.
+    pub sound: KindVerdict,
+    /// The paper scalar (34)'s outcome.
+    pub paper: KindVerdict,
+    /// q2 proven inside the workspace on every interval.
+    pub kinematic_ok: bool,
+    /// Motion time t_h (s).
+    pub motion_time: f64,
+    /// K.
+    pub segments: usize,
+    /// Tracking bounds.
+    pub tracking: TrackingReport,
+    /// Per interval of the superimposed grid, in time order.
+    pub intervals: Vec<IntervalReport>,
+    /// Interval inverse-dynamics evaluations in total.
+    pub evaluations: u32,
+}
+
+/// Per-joint limits tau_max,i.
+fn limits(arm: &Planar3) -> [f64; 3] {
+    arm.tau_max
+}
+
+/// The online checker: a robot, its cached constants and the settings. Build once, query
+/// many times ([`Checker::check`], allocation-free with [`Checker::check_into`]).
+#[derive(Debug, Clone)]
+pub struct Checker {
+    arm: Planar3,
+    constants: Arc<WorkspaceConstants>,
+    settings: Settings,
+    error_gains: ErrorGains,
+    /// Global sound |w_i|, |e_i|, |edot_i|, |u_i|.
+    w_global: [f64; 3],
+    e_global: ([f64; 3], [f64; 3], [f64; 3]),
+    /// Paper-style (max of (32) and L1) |e|, |edot| for the scalar bound.
+    e_paper: ([f64; 3], [f64; 3]),
+    tracking: TrackingReport,
+    closed: ClosedForm,
+}
+
+/// Per-angle spreads of an error box e: on theta_a (e1 + ... + ea) and on q2, q3, q2 + q3.
+#[inline]
+fn angle_spread(e: &[f64; 3]) -> ([f64; 3], [f64; 3]) {
+    let s = |v: f64| v * (1.0 + 1e-15);
+    (
+        [e[0], s(e[0] + e[1]), s(e[0] + e[1] + e[2])],
+        [e[1], e[2], s(e[1] + e[2])],
+    )
+}
+
+/// Accumulates the leaves of one grid interval.
+#[derive(Debug, Clone, Copy)]
+struct Acc {
+    tau: [f64; 3],
+    qd: [f64; 3],
+    qdd: [f64; 3],
+    e: [f64; 3],
+    ed: [f64; 3],
+    u: [f64; 3],
+    q2: Option<Interval>,
+    kin_fail: Option<bool>,
+    evals: u32,
+}
+
+impl Acc {
+    fn new() -> Self {
+        Self { tau: [0.0; 3], qd: [0.0; 3], qdd: [0.0; 3], e: [0.0; 3], ed: [0.0; 3], u: [0.0; 3], q2: None, kin_fail: None, evals: 0 }
+    }
+}
+
+/// Componentwise max.
+#[inline]
+fn vmax(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|i| a[i].max(b[i]))
+}
+
+/// The symmetric interval [-a, a].
+#[inline]
+fn sym(a: f64) -> Interval {
+    Interval::new(-a, a)
+}
+
+/// Sound upper bound of a non-negative expression evaluated on intervals.
+#[inline]
+fn up(v: Interval) -> f64 {
+    if v.is_bounded() { v.hi() } else { f64::INFINITY }
+}
+
+impl Checker {
+    /// A checker for `arm` with `settings`, using the process-wide cached
+    /// [`WorkspaceConstants`] (computed on first use).
+    pub fn new(arm: &Planar3, settings: Settings) -> Result<Self, DeformError> {
+        Self::with_constants(arm, settings, WorkspaceConstants::cached(arm))
+    }
+
+    /// A checker with explicitly given constants (they must belong to `arm`).
+    pub fn with_constants(arm: &Planar3, settings: Settings, constants: Arc<WorkspaceConstants>) -> Result<Self, DeformError> {
+        settings.validate()?;
+        let error_gains = ErrorGains::new(&settings.gains);
+        let d = Interval::point(settings.d_bar);
+        let w_global: [f64; 3] = std::array::from_fn(|i| up(d * constants.m_inv_row[i]));
+        let e_global = tracking_bounds(&error_gains, &w_global);
+        let (e_p, ed_p, edd_p) = paper_error_bounds(&error_gains, &settings.gains, up(d * constants.m_inv_bar));
+        let e_paper = (vmax(e_p, e_global.0), vmax(ed_p, e_global.1));
+        let g = &settings.gains;
+        let tracking = TrackingReport {
+            w_global,
+            e: e_global.0,
+            edot: e_global.1,
+            u: e_global.2,
+            u_termwise: std::array::from_fn(|i| g.kv[i] * e_global.1[i] + g.kp[i] * e_global.0[i]),
+            e_paper: e_p,
+            edot_paper: ed_p,
+            eddot_paper: edd_p,
+        };
+        let closed = ClosedForm::new(arm);
+        Ok(Self { arm: arm.clone(), constants, settings, error_gains, w_global, e_global, e_paper, tracking, closed })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// The robot.
+    pub fn arm(&self) -> &Planar3 {
+        &self.arm
+    }
+
+    /// The workspace constants in use.
+    pub fn constants(&self) -> &WorkspaceConstants {
+        &self.constants
+    }
+
+    /// Retargets `stored` to `goal` ([`retarget`]).
+    pub fn retarget<'a>(&self, stored: &'a StoredTrajectory, goal: &Goal) -> Result<Deformed<'a>, DeformError> {
+        retarget(&self.arm, stored, goal)
+    }
+
+    /// One whole query: deformation, bounds on every interval of the superimposed grid, and
+    /// the verdict.
+    pub fn check(&self, stored: &StoredTrajectory, goal: &Goal) -> Result<Report, DeformError> {
+        let mut report = Report::default();
+        self.check_into(stored, goal, &mut report)?;
+        Ok(report)
+    }
+
+    /// [`Checker::check`] into an existing report, reusing its interval buffer (no
+    /// allocation once the buffer is large enough).
+    pub fn check_into(&self, stored: &StoredTrajectory, goal: &Goal, report: &mut Report) -> Result<(), DeformError> {
+        let d = self.retarget(stored, goal)?;
+        self.check_deformed(&d, report);
+        Ok(())
+    }
+
+    /// The bounds and the verdict for an already deformed trajectory.
+    pub fn check_deformed(&self, d: &Deformed<'_>, report: &mut Report) {
+        report.intervals.clear();
+        report.motion_time = d.t_h;
+        report.segments = self.settings.segments;
+        report.tracking = self.tracking;
+        report.decided_by = self.settings.bound_kind;
+        report.evaluations = 0;
+        let rp = d.r_powers();
+        let mut w_running = [0.0f64; 3];
+        for g in SuperimposedGrid::new(d, self.settings.segments) {
+            let ir = self.interval(d, &g, &rp, &mut w_running);
+            report.evaluations += ir.evaluations;
+            report.intervals.push(ir);
+        }
+        self.verdict(report);
+    }
+
+    /// All bounds on one grid interval.
+    fn interval(&self, d: &Deformed<'_>, g: &GridInterval, rp: &[Interval; 4], w_running: &mut [f64; 3]) -> IntervalReport {
+        let len = diff(g.t0, g.t1);
+        let (xs, dl) = d.parts_about(g.piece, g.t0, rp);
+        let x: [CubicI; 3] = std::array::from_fn(|c| xs[c].add(&dl[c]));
+        let sum = &d.stored.summaries[g.piece];
+        let (r, r2) = (rp[1], rp[2]);
+        let xd_paper: [f64; 3] =
+            std::array::from_fn(|c| up(r * sum.xd_sup[c] + max_mag(&dl[c].velocity_bernstein(len))));
+        let xdd_paper: [f64; 3] =
+            std::array::from_fn(|c| up(r2 * sum.xdd_sup[c] + max_mag(&dl[c].acceleration_bernstein(len))));
+        let xd_exact = std::array::from_fn(|c| x[c].velocity_range(len).mag());
+        let xdd_exact = std::array::from_fn(|c| x[c].acceleration_range(len).mag());
+
+        // (21) and (34) with the global constants
+        let k = &self.constants;
+        let vx = Interval::point(xd_paper.iter().fold(0.0f64, |m, v| m.max(*v)));
+        let ax = Interval::point(xdd_paper.iter().fold(0.0f64, |m, v| m.max(*v)));
+        let s_max = Interval::point(k.s_max);
+        let qd_p = s_max * vx;
+        let j_max = qd_p * k.jdot_rate;
+        let qdd_p = s_max * (ax + j_max * qd_p);
+        let gains = &self.settings.gains;
+        let (e_p, ed_p) = self.e_paper;
+        let ed_max = ed_p.iter().fold(0.0f64, |m, v| m.max(*v));
+        let u_p = (0..3).fold(0.0f64, |m, i| {
+            m.max(up(Interval::point(gains.kv[i]) * ed_p[i] + Interval::point(gains.kp[i]) * e_p[i]))
+        });
+        let v_all = qd_p + ed_max;
+        let sqrt_m = Interval::point(3.0).sqrt();
+        let tau_paper = up(
+            Interval::point(k.m_bar) * qdd_p
+                + Interval::point(k.m_bar) * u_p
+                + Interval::point(k.c_bar) * 3.0 * v_all.sqr()
+                + k.g_bar
+                + Interval::point(k.v_b) * sqrt_m * v_all
+                + k.k_b,
+        );
+        let tau_paper_joint = std::array::from_fn(|i| {
+            up(Interval::point(k.m_bar_row[i]) * (qdd_p + u_p)
+                + Interval::point(k.c_bar_row[i]) * sqrt_m * v_all.sqr()
+                + k.g_bar_row[i]
+                + (qd_p + ed_p[i]) * self.arm.viscous[i]
+                + self.arm.coulomb[i])
+        });
+
+        // the sound per-joint bound, with the kinematic check
+        let mut acc = Acc::new();
+        self.sound(&x, len, g.t0, g.t1, 0, w_running, &mut acc);
+        let tau_max = limits(&self.arm);
+        let kinematic_ok = acc.kin_fail.is_none();
+        let tau_sound = if kinematic_ok { acc.tau } else { [f64::INFINITY; 3] };
+        let q2 = acc.q2.unwrap_or(Interval::ENTIRE);
+        IntervalReport {
+            t0: g.t0,
+            t1: g.t1,
+            piece: g.piece,
+            segment: g.segment,
+            xd_paper,
+            xdd_paper,
+            xd_exact,
+            xdd_exact,
+            qd_paper: up(qd_p),
+            qdd_paper: up(qdd_p),
+            qd_local: acc.qd,
+            qdd_local: acc.qdd,
+            q2_range: [q2.lo(), q2.hi()],
+            kinematic_ok,
+            workspace_violated: acc.kin_fail == Some(true),
+            e: acc.e,
+            edot: acc.ed,
+            u: acc.u,
+            tau_paper,
+            tau_paper_joint,
+            tau_sound,
+            margin: std::array::from_fn(|i| tau_max[i] - tau_sound[i]),
+            relative_margin: std::array::from_fn(|i| (tau_max[i] - tau_sound[i]) / tau_max[i]),
+            evaluations: acc.evals,
+        }
+    }
+
+    /// The sound bound on the sub-interval of length `len` whose Taylor cubics (about its
+    /// start) are `x`; bisects for the kinematic proof and for tightness; leaves are visited
+    /// in time order, so `w_running` is the running max of the local |w| bound.
+    #[allow(clippy::too_many_arguments)]
+    fn sound(&self, x: &[CubicI; 3], len: Interval, ta: f64, tb: f64, depth: u32, w_running: &mut [f64; 3], acc: &mut Acc) {
+        let s = &self.settings;
+        let split = |me: &Self, w: &mut [f64; 3], acc: &mut Acc| {
+            let half = len * 0.5;
+            let tm = 0.5 * (ta + tb);
+            me.sound(x, half, ta, tm, depth + 1, w, acc);
+            let x2: [CubicI; 3] = std::array::from_fn(|c| x[c].shifted(half));
+            me.sound(&x2, half, tm, tb, depth + 1, w, acc);
+        };
+        let xbox: [Interval; 3] = std::array::from_fn(|c| x[c].bernstein_hull(len));
+        let q = match task_box_ik(&self.arm, &xbox, true) {
+            Ok(q) => q,
+            Err(_) if depth < s.kinematic_depth => return split(self, w_running, acc),
+            Err(_) => {
+                let mid = len.mid() * 0.5;
+                let xm: [f64; 3] = std::array::from_fn(|c| {
+                    let p = x[c].0.map(|v| v.mid());
+                    p[0] + mid * (p[1] + mid * (p[2] + mid * p[3]))
+                });
+                let certain = self.arm.inverse_kinematics(&xm).is_err();
+                acc.kin_fail = Some(acc.kin_fail.unwrap_or(false) || certain);
+                return;
+            }
+        };
+        let xd: [Interval; 3] = std::array::from_fn(|c| x[c].velocity_range(len));
+        let xdd: [Interval; 3] = std::array::from_fn(|c| x[c].acceleration_range(len));
+        let (e0, _, _) = self.e_global;
+        let (qd, qdd, w_here, w, tau) = match s.evaluator {
+            Evaluator::Closed => {
+                // theta3 = phi and q2 + q3 = phi - q1 hold exactly; the task box of phi is
+                // tighter than the sums of IK's joint boxes
+                let th = [q[0], q[0] + q[1], xbox[2]];
+                let rel = [q[1], q[2], xbox[2] - q[0]];
+                let tr = Trig::from_angles(&th, &rel);
+                let cf = &self.closed;
+                let qd = cf.inverse_jacobian(&tr, &xd);
+                let om = [qd[0], qd[0] + qd[1], xd[2]];
+                let jd = cf.jdot_qdot(&tr, &om);
+                let rhs: [Interval; 3] = std::array::from_fn(|i| xdd[i] - jd[i]);
+                let qdd = cf.inverse_jacobian(&tr, &rhs);
+                let (w_here, w) = if s.local_constants {
+                    let (da, dr) = angle_spread(&e0);
+                    let minv = inverse3(&cf.mass_matrix(&tr.widened(&da, &dr)));
+                    let wl = self.local_w(&minv);
+                    (wl, vmax(*w_running, wl))
+                } else {
+                    (self.w_global, self.w_global)
+                };
+                let (eb, edb, ub) = tracking_bounds(&self.error_gains, &w);
+                let (da, dr) = angle_spread(&eb);
+                let qda: [Interval; 3] = std::array::from_fn(|i| qd[i] + sym(edb[i]));
+                let qdda: [Interval; 3] = std::array::from_fn(|i| qdd[i] + sym(ub[i]));
+                let tau = cf.inverse_dynamics(&tr.widened(&da, &dr), &qda, &qdda);
+                (qd, qdd, w_here, (w, eb, edb, ub), tau)
+            }
+            Evaluator::Robot => {
+                let jac = self.arm.jacobian(&q);
+                let qd = solve3(&jac, &xd);
+                let qdd = self.arm.inverse_acceleration(&q, &qd, &xdd);
+                let (w_here, w) = if s.local_constants {
+                    let qa = [Interval::point(0.0), q[1] + sym(e0[1]), q[2] + sym(e0[2])];
+                    let minv = inverse3(&self.arm.mass_matrix(&qa));
+                    let wl = self.local_w(&minv);
+                    (wl, vmax(*w_running, wl))
+                } else {
+                    (self.w_global, self.w_global)
+                };
+                let (eb, edb, ub) = tracking_bounds(&self.error_gains, &w);
+                let qa: [Interval; 3] = std::array::from_fn(|i| q[i] + sym(eb[i]));
+                let qda: [Interval; 3] = std::array::from_fn(|i| qd[i] + sym(edb[i]));
+                let qdda: [Interval; 3] = std::array::from_fn(|i| qdd[i] + sym(ub[i]));
+                let tau = self.arm.inverse_dynamics(&qa, &qda, &qdda);
+                (qd, qdd, w_here, (w, eb, edb, ub), tau)
+            }
+        };
+        let (_, eb, edb, ub) = w;
+        acc.evals += 1;
+        let tau_max = limits(&self.arm);
+        let loose = (0..3).any(|i| !tau[i].is_bounded() || tau[i].width() > s.split_tolerance * tau_max[i]);
+        if loose && depth < s.split_depth {
+            return split(self, w_running, acc);
+        }
+        *w_running = vmax(*w_running, w_here);
+        acc.tau = vmax(acc.tau, tau.map(|t| if t.is_bounded() { t.mag() } else { f64::INFINITY }));
+        acc.qd = vmax(acc.qd, qd.map(|v| v.mag()));
+        acc.qdd = vmax(acc.qdd, qdd.map(|v| v.mag()));
+        acc.e = vmax(acc.e, eb);
+        acc.ed = vmax(acc.ed, edb);
+        acc.u = vmax(acc.u, ub);
+        acc.q2 = Some(acc.q2.map_or(q[1], |h| h.hull(q[1])));
+    }
+
+    /// d_bar times the row sums of |M^-1|, capped by the global bound.
+    #[inline]
+    fn local_w(&self, minv: &robot::Mat3<Interval>) -> [f64; 3] {
+        let dbar = Interval::point(self.settings.d_bar);
+        std::array::from_fn(|i| {
+            let r = minv[i][0].abs_s() + minv[i][1].abs_s() + minv[i][2].abs_s();
+            up(dbar * r).min(self.w_global[i])
+        })
+    }
+
+    /// Verdicts and binding intervals of both bound kinds.
+    fn verdict(&self, report: &mut Report) {
+        let tau_max = limits(&self.arm);
+        let min_limit = tau_max.iter().fold(f64::INFINITY, |m, v| m.min(*v));
+        let min_joint = (0..3).fold(0, |b, i| if tau_max[i] < tau_max[b] { i } else { b });
+        let mut sound = KindVerdict { feasible: true, binding: None, max_bound: [0.0; 3] };
+        let mut paper = KindVerdict { feasible: true, binding: None, max_bound: [0.0; 3] };
+        let mut kin: Option<(usize, bool)> = None;
+        let better = |b: &Option<Binding>, rel: f64| b.is_none_or(|b| rel < b.relative_margin || rel.is_nan());
+        for (n, ir) in report.intervals.iter().enumerate() {
+            if !ir.kinematic_ok && kin.is_none_or(|(_, certain)| !certain && ir.workspace_violated) {
+                kin = Some((n, ir.workspace_violated));
+            }
+            for i in 0..3 {
+                sound.max_bound[i] = sound.max_bound[i].max(ir.tau_sound[i]);
+                let rel = ir.relative_margin[i];
+                if better(&sound.binding, rel) {
+                    sound.binding = Some(Binding {
+                        interval: n,
+                        joint: i,
+                        t0: ir.t0,
+                        t1: ir.t1,
+                        bound: ir.tau_sound[i],
+                        tau_max: tau_max[i],
+                        margin: ir.margin[i],
+                        relative_margin: rel,
+                    });
+                }
+                paper.max_bound[i] = paper.max_bound[i].max(ir.tau_paper);
+            }
+            let rel = (min_limit - ir.tau_paper) / min_limit;
+            if better(&paper.binding, rel) {
+                paper.binding = Some(Binding {
+                    interval: n,
+                    joint: min_joint,
+                    t0: ir.t0,
+                    t1: ir.t1,
+                    bound: ir.tau_paper,
+                    tau_max: min_limit,
+                    margin: min_limit - ir.tau_paper,
+                    relative_margin: rel,
+                });
+            }
+        }
+        let kinematic_ok = kin.is_none();
+        sound.feasible = kinematic_ok && sound.binding.is_some_and(|b| b.relative_margin >= 0.0);
+        paper.feasible = kinematic_ok && paper.binding.is_some_and(|b| b.relative_margin >= 0.0);
+        let decide = match self.settings.bound_kind {
+            BoundKind::Sound => &sound,
+            BoundKind::Paper => &paper,
+        };
+        report.verdict = match (kin, decide.feasible, decide.binding) {
+            (Some((interval, certain)), _, _) => Verdict::Workspace { interval, certain },
+            (None, true, _) => Verdict::Feasible,
+            (None, false, Some(b)) => Verdict::TorqueLimit { interval: b.interval, joint: b.joint },
+            (None, false, None) => Verdict::TorqueLimit { interval: 0, joint: 0 },
+        };
+        report.feasible = report.verdict == Verdict::Feasible;
+        report.kinematic_ok = kinematic_ok;
+        report.sound = sound;
+        report.paper = paper;
+    }
+}

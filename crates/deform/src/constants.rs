@@ -1,0 +1,306 @@
+//! Sound global constants of the robot (paper (14), (15), (35)), from a workspace analysis
+//! done once per robot and cached.
+//!
+//! # Method
+//!
+//! Every constant is a supremum over configurations. The ones that depend on q2 and q3 only
+//! (M, M^-1, the Christoffel symbols of C, the singular values of J) are bounded by a
+//! branch-and-bound over boxes of (q2, q3), evaluating the quantity in robot's interval
+//! arithmetic over each box (a sound enclosure of its range over the box, rounding
+//! included). The box with the largest upper bound is bisected until that bound is within a
+//! relative `tolerance` of the best value sampled at box centres; the returned constant is
+//! the largest upper bound over a cover of the domain, hence sound. q3 is unlimited and all
+//! quantities are 2 pi-periodic in it, so one turn (slightly more) is covered.
+//!
+//! * Kinematic constants (used for the desired motion, which the kinematic check proves
+//!   inside the workspace): q2 in [q2_min, q2_max]. J(q) = diag(R(q1), 1) J(0, q2, q3), so
+//!   its singular values do not depend on q1.
+//! * Dynamic constants (evaluated at the *actual* configuration q = q_d - e, which may leave
+//!   the workspace by the tracking error): over every q2 and q3.
+//! * G depends on q1 too; its bound sum_{a >= k} |w_a| (w_a the gravity lever weights) is the
+//!   interval evaluation of G over the whole torus, which is exact.
+//! * ||Jdot||: Jdot qdot = -(sum_a l_a cos th_a om_a^2, sum_a l_a sin th_a om_a^2, 0) with
+//!   om_a = qdot_1 + ... + qdot_a, so ||Jdot qdot||_inf <= sum_a a^2 l_a ||qdot||_inf^2 and
+//!   likewise ||Jdot||_inf <= sum_a a^2 l_a ||qdot||_inf: the constant per unit joint speed
+//!   [`WorkspaceConstants::jdot_rate`] (closed form, sound for every q; within ~1 % of the
+//!   sampled supremum on the workspace because q2 >= 0.15 keeps the links almost alignable).
+
+use robot::{Interval, Mat3, Planar3, Scalar};
+use serde::Serialize;
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+/// Relative tolerance of the branch-and-bound (the sound bound exceeds the sampled supremum
+/// by at most this fraction).
+pub const DEFAULT_TOLERANCE: f64 = 1e-3;
+/// Upper limit on box evaluations per constant.
+const MAX_EVALS: usize = 400_000;
+/// Half-width of the q3 (and full-torus q2) range: slightly more than pi, so that the float
+/// range covers a whole real turn.
+const TURN: f64 = 3.1416;
+
+/// Sound global constants of one robot (paper (14), (15), (35)) and what sampling found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WorkspaceConstants {
+    /// s_max of (15): sqrt(m) / sigma_min(J) over the workspace, bounded above by
+    /// sqrt(3) sup ||J^-1||_F (>= sqrt(3) ||J^-1||_2); ||J^-1||_inf <= s_max.
+    pub s_max: f64,
+    /// j per unit joint speed (14): ||Jdot||_inf <= jdot_rate ||qdot||_inf and
+    /// ||Jdot qdot||_inf <= jdot_rate ||qdot||_inf^2.
+    pub jdot_rate: f64,
+    /// m_bar (35): sup ||M(q)||_inf (max row sum) over all q.
+    pub m_bar: f64,
+    /// Per row: sup sum_k |M_ik(q)|.
+    pub m_bar_row: [f64; 3],
+    /// m_inv (26): sup ||M(q)^-1||_inf over all q.
+    pub m_inv_bar: f64,
+    /// Per row: sup sum_k |(M^-1)_ik(q)| (so |w_i| <= d_bar m_inv_row[i]).
+    pub m_inv_row: [f64; 3],
+    /// c_bar (35): sup over q and ||qdot||_2 = 1 of ||C(q, qdot)||_inf.
+    pub c_bar: f64,
+    /// Per row: sup over q and ||qdot||_2 = 1 of sum_k |C_ik(q, qdot)|.
+    pub c_bar_row: [f64; 3],
+    /// g_bar (35): sup ||G(q)||_inf.
+    pub g_bar: f64,
+    /// Per joint: sup |G_i(q)|.
+    pub g_bar_row: [f64; 3],
+    /// v_b (35): max viscous coefficient (||F|| <= v_b ||qdot|| + k_b).
+    pub v_b: f64,
+    /// k_b (35): max Coulomb coefficient.
+    pub k_b: f64,
+    /// The largest values found at sampled box centres, for the same quantities (a lower
+    /// estimate of each supremum: how tight the sound constants are).
+    pub sampled: SampledConstants,
+    /// Box evaluations spent.
+    pub box_evaluations: usize,
+}
+
+/// Sampled (lower) estimates of the suprema in [`WorkspaceConstants`].
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct SampledConstants {
+    /// sqrt(3) max ||J^-1||_F over sampled points.
+    pub s_max: f64,
+    /// Per row of M.
+    pub m_bar_row: [f64; 3],
+    /// Per row of M^-1.
+    pub m_inv_row: [f64; 3],
+    /// Per row of C.
+    pub c_bar_row: [f64; 3],
+}
+
+/// |x| for the scalars the constants are evaluated on.
+pub(crate) trait Abs: Scalar {
+    fn abs_s(&self) -> Self;
+}
+impl Abs for f64 {
+    fn abs_s(&self) -> f64 {
+        self.abs()
+    }
+}
+impl Abs for Interval {
+    fn abs_s(&self) -> Interval {
+        Interval::abs(*self)
+    }
+}
+
+/// Inverse of a 3x3 matrix by the adjugate, generic (intervals: a sound enclosure of the
+/// inverse of every matrix in the box, if the determinant's enclosure excludes 0).
+pub fn inverse3<T: Scalar>(a: &Mat3<T>) -> Mat3<T> {
+    let m = |i: usize, j: usize| a[i][j].clone();
+    let cof = |r0: usize, r1: usize, c0: usize, c1: usize| m(r0, c0) * m(r1, c1) - m(r0, c1) * m(r1, c0);
+    let adj: Mat3<T> = [
+        [cof(1, 2, 1, 2), -cof(0, 2, 1, 2), cof(0, 1, 1, 2)],
+        [-cof(1, 2, 0, 2), cof(0, 2, 0, 2), -cof(0, 1, 0, 2)],
+        [cof(1, 2, 0, 1), -cof(0, 2, 0, 1), cof(0, 1, 0, 1)],
+    ];
+    let det = m(0, 0) * adj[0][0].clone() + m(0, 1) * adj[1][0].clone() + m(0, 2) * adj[2][0].clone();
+    std::array::from_fn(|i| std::array::from_fn(|j| adj[i][j].clone() / det.clone()))
+}
+
+/// sum_k |A_ik| for row i.
+fn row_abs_sum<T: Abs>(a: &Mat3<T>, i: usize) -> T {
+    a[i][0].abs_s() + a[i][1].abs_s() + a[i][2].abs_s()
+}
+
+/// The quantities bounded by branch-and-bound, as functions of (q2, q3).
+#[derive(Debug, Clone, Copy)]
+enum Quantity {
+    MRow(usize),
+    MInvRow(usize),
+    CRow(usize),
+    InvJacobianFrobenius,
+}
+
+impl Quantity {
+    fn eval<T: Abs>(self, arm: &Planar3, q2: T, q3: T) -> T {
+        let q = [T::cst(0.0), q2, q3];
+        match self {
+            Quantity::MRow(i) => row_abs_sum(&arm.mass_matrix(&q), i),
+            Quantity::MInvRow(i) => row_abs_sum(&inverse3(&arm.mass_matrix(&q)), i),
+            Quantity::CRow(j) => {
+                // Gamma_jkn = C(q, e_n)_jk; sup over |qdot|_2 = 1 of |sum_n Gamma_jkn qdot_n|
+                // is the 2-norm over n
+                let e = |n: usize| std::array::from_fn(|k| T::cst(if k == n { 1.0 } else { 0.0 }));
+                let c: [Mat3<T>; 3] = std::array::from_fn(|n| arm.coriolis_matrix(&q, &e(n)));
+                (0..3).fold(T::cst(0.0), |acc, k| {
+                    acc + (c[0][j][k].sqr() + c[1][j][k].sqr() + c[2][j][k].sqr()).sqrt()
+                })
+            }
+            Quantity::InvJacobianFrobenius => {
+                let ji = inverse3(&arm.jacobian(&q));
+                let mut s = T::cst(0.0);
+                for row in &ji {
+                    for v in row {
+                        s = s + v.sqr();
+                    }
+                }
+                s.sqrt()
+            }
+        }
+    }
+}
+
+/// A box of (q2, q3) with the upper bound of the quantity over it.
+struct Item {
+    upper: f64,
+    b: [Interval; 2],
+}
+impl PartialEq for Item {
+    fn eq(&self, o: &Self) -> bool {
+        self.upper.total_cmp(&o.upper) == Ordering::Equal
+    }
+}
+impl Eq for Item {}
+impl PartialOrd for Item {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Item {
+    fn cmp(&self, o: &Self) -> Ordering {
+        self.upper.total_cmp(&o.upper)
+    }
+}
+
+/// Sound supremum of `quantity` over the box `domain` of (q2, q3) by branch-and-bound:
+/// returns (sound upper bound, best sampled value, box evaluations).
+fn supremum(arm: &Planar3, quantity: Quantity, domain: [Interval; 2], tolerance: f64) -> (f64, f64, usize) {
+    let upper_of = |b: &[Interval; 2]| {
+        let v = quantity.eval(arm, b[0], b[1]);
+        if v.is_bounded() { v.hi() } else { f64::INFINITY }
+    };
+    let point = |b: &[Interval; 2]| quantity.eval(arm, b[0].mid(), b[1].mid());
+    let mut heap = BinaryHeap::new();
+    let mut lower = f64::NEG_INFINITY;
+    let mut evals = 0usize;
+    let n = 16;
+    for a in 0..n {
+        for c in 0..n {
+            let cut = |iv: Interval, k: usize| {
+                if k == 0 {
+                    iv.lo()
+                } else if k == n {
+                    iv.hi()
+                } else {
+                    iv.lo() + (iv.hi() - iv.lo()) * (k as f64 / n as f64)
+                }
+            };
+            let b = [
+                Interval::new(cut(domain[0], a), cut(domain[0], a + 1)),
+                Interval::new(cut(domain[1], c), cut(domain[1], c + 1)),
+            ];
+            lower = lower.max(point(&b));
+            heap.push(Item { upper: upper_of(&b), b });
+            evals += 1;
+        }
+    }
+    loop {
+        let top = heap.pop().expect("the cover is never empty");
+        let done = top.upper <= lower + tolerance * lower.abs().max(1e-300);
+        if done || evals >= MAX_EVALS {
+            return (top.upper, lower, evals);
+        }
+        let d = if top.b[0].width() >= top.b[1].width() { 0 } else { 1 };
+        let m = top.b[d].mid();
+        for half in [Interval::new(top.b[d].lo(), m), Interval::new(m, top.b[d].hi())] {
+            let mut b = top.b;
+            b[d] = half;
+            lower = lower.max(point(&b));
+            heap.push(Item { upper: upper_of(&b), b });
+            evals += 1;
+        }
+    }
+}
+
+/// Rounds a product of non-negative floats upward (a sound upper bound).
+fn mul_up(a: f64, b: f64) -> f64 {
+    (Interval::point(a) * Interval::point(b)).hi()
+}
+
+impl WorkspaceConstants {
+    /// Computes the constants of `arm` with the branch-and-bound tolerance `tolerance`
+    /// (relative; [`DEFAULT_TOLERANCE`] = 1e-3). Takes tens of milliseconds; use
+    /// [`WorkspaceConstants::cached`] in online code.
+    pub fn compute(arm: &Planar3, tolerance: f64) -> Self {
+        let all = Interval::new(-TURN, TURN);
+        let ws = [Interval::new(arm.q2_min, arm.q2_max), all];
+        let torus = [all, all];
+        let mut evals = 0;
+        let mut run = |q: Quantity, dom: [Interval; 2]| {
+            let (u, l, e) = supremum(arm, q, dom, tolerance);
+            evals += e;
+            (u, l)
+        };
+        let m: [(f64, f64); 3] = std::array::from_fn(|i| run(Quantity::MRow(i), torus));
+        let mi: [(f64, f64); 3] = std::array::from_fn(|i| run(Quantity::MInvRow(i), torus));
+        let c: [(f64, f64); 3] = std::array::from_fn(|i| run(Quantity::CRow(i), torus));
+        let jf = run(Quantity::InvJacobianFrobenius, ws);
+        let s_max = mul_up(3f64.sqrt().next_up(), jf.0);
+        let g_box = arm.gravity_torque(&[all, all, all]);
+        let g_bar_row = g_box.map(|g| g.mag());
+        let jdot_rate = {
+            let l = arm.length;
+            (Interval::point(l[0]) + Interval::point(l[1]) * 4.0 + Interval::point(l[2]) * 9.0).hi()
+        };
+        let max3 = |v: [f64; 3]| v[0].max(v[1]).max(v[2]);
+        let m_bar_row = m.map(|x| x.0);
+        let m_inv_row = mi.map(|x| x.0);
+        let c_bar_row = c.map(|x| x.0);
+        WorkspaceConstants {
+            s_max,
+            jdot_rate,
+            m_bar: max3(m_bar_row),
+            m_bar_row,
+            m_inv_bar: max3(m_inv_row),
+            m_inv_row,
+            c_bar: max3(c_bar_row),
+            c_bar_row,
+            g_bar: max3(g_bar_row),
+            g_bar_row,
+            v_b: max3(arm.viscous),
+            k_b: max3(arm.coulomb),
+            sampled: SampledConstants {
+                s_max: 3f64.sqrt() * jf.1,
+                m_bar_row: m.map(|x| x.1),
+                m_inv_row: mi.map(|x| x.1),
+                c_bar_row: c.map(|x| x.1),
+            },
+            box_evaluations: evals,
+        }
+    }
+
+    /// The constants of `arm` with the default tolerance, computed on first use and cached
+    /// for the life of the process (keyed by every parameter of the robot).
+    pub fn cached(arm: &Planar3) -> Arc<WorkspaceConstants> {
+        static CACHE: OnceLock<Mutex<Vec<(Planar3, Arc<WorkspaceConstants>)>>> = OnceLock::new();
+        let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
+        let mut guard = cache.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some((_, c)) = guard.iter().find(|(a, _)| a == arm) {
+            return c.clone();
+        }
+        let c = Arc::new(WorkspaceConstants::compute(arm, DEFAULT_TOLERANCE));
+        guard.push((arm.clone(), c.clone()));
+        c
+    }
+}

@@ -1,0 +1,66 @@
+//! Choosing which library entry to deform (the paper's last fallback: "deform another
+//! precomputed optimal trajectory").
+
+use library::{BoundaryState, Entry, EntryStatus};
+use serde::{Deserialize, Serialize};
+
+/// Weights of the scaled distance between boundary states.
+///
+/// d(a, b)^2 = dx^2 + dy^2 + (L dphi)^2 + T^2 (dxdot^2 + dydot^2 + (L dphidot)^2):
+/// positions in metres; angles turned into metres by the length L (default 0.1 m, the last
+/// link: turning the tool by dphi moves its tip by about L dphi relative to the wrist);
+/// velocities turned into metres by the time constant T (default 0.25 s, a quarter of the
+/// nominal motion time: a velocity error dv displaces the motion by about T dv).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EntryMetric {
+    /// L (m per rad).
+    pub angle_length: f64,
+    /// T (s).
+    pub time_constant: f64,
+}
+
+impl Default for EntryMetric {
+    fn default() -> Self {
+        Self { angle_length: 0.1, time_constant: 0.25 }
+    }
+}
+
+impl EntryMetric {
+    /// The squared scaled distance between two boundary states.
+    pub fn distance_squared(&self, a: &BoundaryState, b: &BoundaryState) -> f64 {
+        let (l, t) = (self.angle_length, self.time_constant);
+        let d = |i: usize| a[i] - b[i];
+        d(0).powi(2) + d(1).powi(2) + (l * d(2)).powi(2) + t * t * (d(3).powi(2) + d(4).powi(2) + (l * d(5)).powi(2))
+    }
+}
+
+/// The solved entry whose boundary states are nearest to the goal under the default
+/// [`EntryMetric`]: the sum of the squared distances of the end states and, when `start` is
+/// given, of the start states. Failed entries and entries without a trajectory are skipped;
+/// ties go to the first. `None` if no entry qualifies.
+pub fn nearest_entry(entries: &[Entry], goal: &BoundaryState, start: Option<&BoundaryState>) -> Option<usize> {
+    nearest_entry_with(entries, goal, start, &EntryMetric::default())
+}
+
+/// [`nearest_entry`] with explicit weights.
+pub fn nearest_entry_with(
+    entries: &[Entry],
+    goal: &BoundaryState,
+    start: Option<&BoundaryState>,
+    metric: &EntryMetric,
+) -> Option<usize> {
+    let mut best: Option<(usize, f64)> = None;
+    for (i, e) in entries.iter().enumerate() {
+        if !matches!(e.status, EntryStatus::Solved) || e.trajectory.is_none() {
+            continue;
+        }
+        let mut d = metric.distance_squared(&e.problem.end, goal);
+        if let Some(s) = start {
+            d += metric.distance_squared(&e.problem.start, s);
+        }
+        if d.is_finite() && best.is_none_or(|(_, b)| d < b) {
+            best = Some((i, d));
+        }
+    }
+    best.map(|(i, _)| i)
+}
