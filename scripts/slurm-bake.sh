@@ -15,11 +15,13 @@
 #        ocp-bake --config SPEC --out OUT.shards/shard-III.lib --shard I/SHARDS --jobs $SLURM_CPUS_PER_TASK
 #      (`--shard I/N` is a contiguous, deterministic slice of the spec's entries; a failed entry
 #      is stored with its reason and does not fail the task);
-#   3. submits a merge job with `--dependency=afterok:<array>` that runs
+#   3. submits a merge job with `--dependency=afterany:<array>` that runs
 #        ocp-bake merge OUT.shards/shard-*.lib -o OUT --config SPEC
 #      which refuses shards of another robot or duplicate entries, puts the entries back in spec
-#      order (so OUT is byte-identical to a single-machine bake of SPEC) and fails when a shard is
-#      missing.
+#      order (so OUT is byte-identical to a single-machine bake of SPEC) and fails, writing
+#      nothing, when a shard file is missing (a task that crashed or hit its time limit).
+#      `afterany`, not `afterok`: a task whose entries all failed exits 3 but still wrote its
+#      shard (failures are stored with their reasons), and the merge must not wait forever on it.
 #
 # Re-running after a partial failure: the tasks use --resume, so a resubmitted array re-solves
 # only what its shard file lacks. Logs go to OUT.shards/slurm-%A_%a.out.
@@ -60,9 +62,9 @@ echo "submitted shard array $ARRAY_ID ($SHARDS tasks)"
 
 MERGE_ID=$(sbatch --parsable \
   --job-name=ocp-bake-merge \
-  --dependency="afterok:$ARRAY_ID" \
+  --dependency="afterany:$ARRAY_ID" \
   --cpus-per-task=1 \
   --time=00:10:00 \
   --output="$DIR/slurm-merge-%j.out" \
   --wrap="\"$BIN\" merge \"$DIR\"/shard-*.lib -o \"$OUT\" --config \"$SPEC\" && \"$BIN\" info \"$OUT\"")
-echo "submitted merge job $MERGE_ID (runs after every shard succeeded): writes $OUT"
+echo "submitted merge job $MERGE_ID (runs once every shard task has ended): writes $OUT"

@@ -116,7 +116,7 @@ fn in_spec_order(
     }
     if !missing.is_empty() {
         return Err(CliError::input(format!(
-            "the inputs lack {} of the {} entries of {} (first: {:?}); bake the missing shard, or `ocp-bake --resume` the merged library",
+            "the inputs lack {} of the {} entries of {} (first: {:?}); bake the missing shard first (nothing was written)",
             missing.len(),
             spec.entries.len(),
             spec.path.display(),
