@@ -14,12 +14,21 @@ fn arm() -> Planar3 {
 
 /// Joint quintic from IK(start) at rest to IK(end) with the end velocity, through FK.
 fn stored(arm: &Planar3) -> StoredTrajectory {
-    let (start, end) = ([0.0, 0.30, std::f64::consts::FRAC_PI_4], [-0.18, 0.46, std::f64::consts::FRAC_PI_4]);
+    let (start, end) = (
+        [0.0, 0.30, std::f64::consts::FRAC_PI_4],
+        [-0.18, 0.46, std::f64::consts::FRAC_PI_4],
+    );
     let q0 = arm.inverse_kinematics(&start).unwrap();
     let q1 = arm.inverse_kinematics(&end).unwrap();
     let v1 = arm.inverse_velocity(&q1, &[-0.40, 0.40, 0.08]);
     let n = 40;
-    let mut tr = Trajectory { t: vec![], x: vec![], xd: vec![], xdd: vec![], tau: vec![] };
+    let mut tr = Trajectory {
+        t: vec![],
+        x: vec![],
+        xd: vec![],
+        xdd: vec![],
+        tau: vec![],
+    };
     for j in 0..=n {
         let t = j as f64 / n as f64;
         // quintic with zero start velocity/acceleration, end velocity v1, zero end acceleration
@@ -50,23 +59,39 @@ fn bench(c: &mut Criterion) {
     let stored = stored(&arm);
     let goal = Goal::to_end([-0.23, 0.56, 0.64, -0.53, 0.66, 0.03]).with_motion_time(1.0);
     for (name, settings) in [
-        ("query K=16 split 0", Settings::default().split(0, 0.05)),
-        ("query K=16 split 1", Settings::default().split(1, 0.05)),
-        ("query K=16 split 2 (default)", Settings::default()),
-        ("query K=16 robot evaluator, split 0", Settings::default().split(0, 0.05).evaluator(Evaluator::Robot)),
+        ("query-K16-split0", Settings::default().split(0, 0.05)),
+        ("query-K16-split1", Settings::default().split(1, 0.05)),
+        ("query-K16-split2-default", Settings::default()),
+        (
+            "query-K16-robot-evaluator-split0",
+            Settings::default().split(0, 0.05).evaluator(Evaluator::Robot),
+        ),
     ] {
         let checker = Checker::new(&arm, settings).unwrap();
         let mut report = Report::default();
         checker.check_into(&stored, &goal, &mut report).unwrap();
-        eprintln!("{name}: {:?}, {} interval evaluations, sound max {:?}", report.verdict, report.evaluations, report.sound.max_bound);
-        c.bench_function(name, |b| b.iter(|| checker.check_into(black_box(&stored), black_box(&goal), &mut report).unwrap()));
+        eprintln!(
+            "{name}: {:?}, {} interval evaluations, sound max {:?}",
+            report.verdict, report.evaluations, report.sound.max_bound
+        );
+        c.bench_function(name, |b| {
+            b.iter(|| {
+                checker
+                    .check_into(black_box(&stored), black_box(&goal), &mut report)
+                    .unwrap()
+            })
+        });
     }
     let cf = deform::closed::ClosedForm::new(&arm);
     let q = [0.3, 1.2, -0.5].map(|v: f64| Interval::new(v, v + 0.01));
     let tr = deform::closed::Trig::from_q(&q);
-    c.bench_function("closed interval ID", |b| b.iter(|| cf.inverse_dynamics(black_box(&tr), black_box(&q), black_box(&q))));
+    c.bench_function("closed interval ID", |b| {
+        b.iter(|| cf.inverse_dynamics(black_box(&tr), black_box(&q), black_box(&q)))
+    });
     c.bench_function("trig", |b| b.iter(|| deform::closed::Trig::from_q(black_box(&q))));
-    c.bench_function("robot interval ID", |b| b.iter(|| arm.inverse_dynamics(black_box(&q), black_box(&q), black_box(&q))));
+    c.bench_function("robot interval ID", |b| {
+        b.iter(|| arm.inverse_dynamics(black_box(&q), black_box(&q), black_box(&q)))
+    });
 }
 
 criterion_group!(benches, bench);

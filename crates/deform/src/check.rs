@@ -170,7 +170,11 @@ impl Settings {
             return bad("split_depth", self.split_depth as f64, "must be <= 16");
         }
         if !(self.split_tolerance.is_finite() && self.split_tolerance > 0.0) {
-            return bad("split_tolerance", self.split_tolerance, "must be a finite number > 0");
+            return bad(
+                "split_tolerance",
+                self.split_tolerance,
+                "must be a finite number > 0",
+            );
         }
         if self.kinematic_depth > 24 {
             return bad("kinematic_depth", self.kinematic_depth as f64, "must be <= 24");
@@ -385,7 +389,17 @@ struct Acc {
 
 impl Acc {
     fn new() -> Self {
-        Self { tau: [0.0; 3], qd: [0.0; 3], qdd: [0.0; 3], e: [0.0; 3], ed: [0.0; 3], u: [0.0; 3], q2: None, kin_fail: None, evals: 0 }
+        Self {
+            tau: [0.0; 3],
+            qd: [0.0; 3],
+            qdd: [0.0; 3],
+            e: [0.0; 3],
+            ed: [0.0; 3],
+            u: [0.0; 3],
+            q2: None,
+            kin_fail: None,
+            evals: 0,
+        }
     }
 }
 
@@ -415,13 +429,18 @@ impl Checker {
     }
 
     /// A checker with explicitly given constants (they must belong to `arm`).
-    pub fn with_constants(arm: &Planar3, settings: Settings, constants: Arc<WorkspaceConstants>) -> Result<Self, DeformError> {
+    pub fn with_constants(
+        arm: &Planar3,
+        settings: Settings,
+        constants: Arc<WorkspaceConstants>,
+    ) -> Result<Self, DeformError> {
         settings.validate()?;
         let error_gains = ErrorGains::new(&settings.gains);
         let d = Interval::point(settings.d_bar);
         let w_global: [f64; 3] = std::array::from_fn(|i| up(d * constants.m_inv_row[i]));
         let e_global = tracking_bounds(&error_gains, &w_global);
-        let (e_p, ed_p, edd_p) = paper_error_bounds(&error_gains, &settings.gains, up(d * constants.m_inv_bar));
+        let (e_p, ed_p, edd_p) =
+            paper_error_bounds(&error_gains, &settings.gains, up(d * constants.m_inv_bar));
         let e_paper = (vmax(e_p, e_global.0), vmax(ed_p, e_global.1));
         let g = &settings.gains;
         let tracking = TrackingReport {
@@ -435,7 +454,17 @@ impl Checker {
             eddot_paper: edd_p,
         };
         let closed = ClosedForm::new(arm);
-        Ok(Self { arm: arm.clone(), constants, settings, error_gains, w_global, e_global, e_paper, tracking, closed })
+        Ok(Self {
+            arm: arm.clone(),
+            constants,
+            settings,
+            error_gains,
+            w_global,
+            e_global,
+            e_paper,
+            tracking,
+            closed,
+        })
     }
 
     /// The settings.
@@ -454,7 +483,11 @@ impl Checker {
     }
 
     /// Retargets `stored` to `goal` ([`retarget`]).
-    pub fn retarget<'a>(&self, stored: &'a StoredTrajectory, goal: &Goal) -> Result<Deformed<'a>, DeformError> {
+    pub fn retarget<'a>(
+        &self,
+        stored: &'a StoredTrajectory,
+        goal: &Goal,
+    ) -> Result<Deformed<'a>, DeformError> {
         retarget(&self.arm, stored, goal)
     }
 
@@ -468,7 +501,12 @@ impl Checker {
 
     /// [`Checker::check`] into an existing report, reusing its interval buffer (no
     /// allocation once the buffer is large enough).
-    pub fn check_into(&self, stored: &StoredTrajectory, goal: &Goal, report: &mut Report) -> Result<(), DeformError> {
+    pub fn check_into(
+        &self,
+        stored: &StoredTrajectory,
+        goal: &Goal,
+        report: &mut Report,
+    ) -> Result<(), DeformError> {
         let d = self.retarget(stored, goal)?;
         self.check_deformed(&d, report);
         Ok(())
@@ -493,7 +531,13 @@ impl Checker {
     }
 
     /// All bounds on one grid interval.
-    fn interval(&self, d: &Deformed<'_>, g: &GridInterval, rp: &[Interval; 4], w_running: &mut [f64; 3]) -> IntervalReport {
+    fn interval(
+        &self,
+        d: &Deformed<'_>,
+        g: &GridInterval,
+        rp: &[Interval; 4],
+        w_running: &mut [f64; 3],
+    ) -> IntervalReport {
         let len = diff(g.t0, g.t1);
         let (xs, dl) = d.parts_about(g.piece, g.t0, rp);
         let x: [CubicI; 3] = std::array::from_fn(|c| xs[c].add(&dl[c]));
@@ -518,18 +562,18 @@ impl Checker {
         let (e_p, ed_p) = self.e_paper;
         let ed_max = ed_p.iter().fold(0.0f64, |m, v| m.max(*v));
         let u_p = (0..3).fold(0.0f64, |m, i| {
-            m.max(up(Interval::point(gains.kv[i]) * ed_p[i] + Interval::point(gains.kp[i]) * e_p[i]))
+            m.max(up(
+                Interval::point(gains.kv[i]) * ed_p[i] + Interval::point(gains.kp[i]) * e_p[i]
+            ))
         });
         let v_all = qd_p + ed_max;
         let sqrt_m = Interval::point(3.0).sqrt();
-        let tau_paper = up(
-            Interval::point(k.m_bar) * qdd_p
-                + Interval::point(k.m_bar) * u_p
-                + Interval::point(k.c_bar) * 3.0 * v_all.sqr()
-                + k.g_bar
-                + Interval::point(k.v_b) * sqrt_m * v_all
-                + k.k_b,
-        );
+        let tau_paper = up(Interval::point(k.m_bar) * qdd_p
+            + Interval::point(k.m_bar) * u_p
+            + Interval::point(k.c_bar) * 3.0 * v_all.sqr()
+            + k.g_bar
+            + Interval::point(k.v_b) * sqrt_m * v_all
+            + k.k_b);
         let tau_paper_joint = std::array::from_fn(|i| {
             up(Interval::point(k.m_bar_row[i]) * (qdd_p + u_p)
                 + Interval::point(k.c_bar_row[i]) * sqrt_m * v_all.sqr()
@@ -577,7 +621,16 @@ impl Checker {
     /// start) are `x`; bisects for the kinematic proof and for tightness; leaves are visited
     /// in time order, so `w_running` is the running max of the local |w| bound.
     #[allow(clippy::too_many_arguments)]
-    fn sound(&self, x: &[CubicI; 3], len: Interval, ta: f64, tb: f64, depth: u32, w_running: &mut [f64; 3], acc: &mut Acc) {
+    fn sound(
+        &self,
+        x: &[CubicI; 3],
+        len: Interval,
+        ta: f64,
+        tb: f64,
+        depth: u32,
+        w_running: &mut [f64; 3],
+        acc: &mut Acc,
+    ) {
         let s = &self.settings;
         let split = |me: &Self, w: &mut [f64; 3], acc: &mut Acc| {
             let half = len * 0.5;
@@ -618,9 +671,11 @@ impl Checker {
                 let rhs: [Interval; 3] = std::array::from_fn(|i| xdd[i] - jd[i]);
                 let qdd = cf.inverse_jacobian(&tr, &rhs);
                 let (w_here, w) = if s.local_constants {
-                    let (da, dr) = angle_spread(&e0);
-                    let minv = inverse3(&cf.mass_matrix(&tr.widened(&da, &dr)));
-                    let wl = self.local_w(&minv);
+                    let rows = self
+                        .constants
+                        .m_inv_rows_over(q[1] + sym(e0[1]), q[2] + sym(e0[2]));
+                    let dbar = Interval::point(s.d_bar);
+                    let wl: [f64; 3] = std::array::from_fn(|i| up(dbar * rows[i]).min(self.w_global[i]));
                     (wl, vmax(*w_running, wl))
                 } else {
                     (self.w_global, self.w_global)
@@ -660,7 +715,10 @@ impl Checker {
             return split(self, w_running, acc);
         }
         *w_running = vmax(*w_running, w_here);
-        acc.tau = vmax(acc.tau, tau.map(|t| if t.is_bounded() { t.mag() } else { f64::INFINITY }));
+        acc.tau = vmax(
+            acc.tau,
+            tau.map(|t| if t.is_bounded() { t.mag() } else { f64::INFINITY }),
+        );
         acc.qd = vmax(acc.qd, qd.map(|v| v.mag()));
         acc.qdd = vmax(acc.qdd, qdd.map(|v| v.mag()));
         acc.e = vmax(acc.e, eb);
@@ -684,10 +742,19 @@ impl Checker {
         let tau_max = limits(&self.arm);
         let min_limit = tau_max.iter().fold(f64::INFINITY, |m, v| m.min(*v));
         let min_joint = (0..3).fold(0, |b, i| if tau_max[i] < tau_max[b] { i } else { b });
-        let mut sound = KindVerdict { feasible: true, binding: None, max_bound: [0.0; 3] };
-        let mut paper = KindVerdict { feasible: true, binding: None, max_bound: [0.0; 3] };
+        let mut sound = KindVerdict {
+            feasible: true,
+            binding: None,
+            max_bound: [0.0; 3],
+        };
+        let mut paper = KindVerdict {
+            feasible: true,
+            binding: None,
+            max_bound: [0.0; 3],
+        };
         let mut kin: Option<(usize, bool)> = None;
-        let better = |b: &Option<Binding>, rel: f64| b.is_none_or(|b| rel < b.relative_margin || rel.is_nan());
+        let better =
+            |b: &Option<Binding>, rel: f64| b.is_none_or(|b| rel < b.relative_margin || rel.is_nan());
         for (n, ir) in report.intervals.iter().enumerate() {
             if !ir.kinematic_ok && kin.is_none_or(|(_, certain)| !certain && ir.workspace_violated) {
                 kin = Some((n, ir.workspace_violated));
@@ -733,8 +800,14 @@ impl Checker {
         report.verdict = match (kin, decide.feasible, decide.binding) {
             (Some((interval, certain)), _, _) => Verdict::Workspace { interval, certain },
             (None, true, _) => Verdict::Feasible,
-            (None, false, Some(b)) => Verdict::TorqueLimit { interval: b.interval, joint: b.joint },
-            (None, false, None) => Verdict::TorqueLimit { interval: 0, joint: 0 },
+            (None, false, Some(b)) => Verdict::TorqueLimit {
+                interval: b.interval,
+                joint: b.joint,
+            },
+            (None, false, None) => Verdict::TorqueLimit {
+                interval: 0,
+                joint: 0,
+            },
         };
         report.feasible = report.verdict == Verdict::Feasible;
         report.kinematic_ok = kinematic_ok;

@@ -144,7 +144,11 @@ impl ClosedForm {
                 _ => p(0.0),
             }
         };
-        let mono_index = |k: usize, n: usize| MONO.iter().position(|&(a, b)| (a, b) == (k.min(n), k.max(n))).unwrap();
+        let mono_index = |k: usize, n: usize| {
+            MONO.iter()
+                .position(|&(a, b)| (a, b) == (k.min(n), k.max(n)))
+                .unwrap()
+        };
         let mut h = [[[p(0.0); 3]; 6]; 3];
         for j in 0..3 {
             for t in 0..3 {
@@ -166,7 +170,9 @@ impl ClosedForm {
                 }
             }
         }
-        let w = std::array::from_fn(|a| (a..3).fold(p(0.0), |acc, i| acc + lever(i, a) * arm.mass[i]) * arm.gravity);
+        let w = std::array::from_fn(|a| {
+            (a..3).fold(p(0.0), |acc, i| acc + lever(i, a) * arm.mass[i]) * arm.gravity
+        });
         Self {
             l: arm.length.map(p),
             beta: m[1][0][1],
@@ -400,7 +406,10 @@ mod tests {
         let cf = ClosedForm::new(&crate::test_arm());
         let z = Interval::point(0.0);
         let nz = |n: usize| -> Vec<(usize, usize)> {
-            (0..3).flat_map(|j| (j..3).map(move |k| (j, k))).filter(|&(j, k)| cf.m[n][j][k] != z).collect()
+            (0..3)
+                .flat_map(|j| (j..3).map(move |k| (j, k)))
+                .filter(|&(j, k)| cf.m[n][j][k] != z)
+                .collect()
         };
         assert_eq!(nz(1), vec![(0, 0), (0, 1)]);
         assert_eq!(nz(2), vec![(0, 0), (0, 1), (0, 2), (1, 1), (1, 2)]);

@@ -25,6 +25,7 @@
 //!   [`WorkspaceConstants::jdot_rate`] (closed form, sound for every q; within ~1 % of the
 //!   sampled supremum on the workspace because q2 >= 0.15 keeps the links almost alignable).
 
+use crate::closed::{ClosedForm, ClosedScalar, Trig};
 use robot::{Interval, Mat3, Planar3, Scalar};
 use serde::Serialize;
 use std::cmp::Ordering;
@@ -74,7 +75,15 @@ pub struct WorkspaceConstants {
     pub sampled: SampledConstants,
     /// Box evaluations spent.
     pub box_evaluations: usize,
+    /// Local sound bounds on the row sums of |M^-1| over the cells of a uniform
+    /// [`M_INV_CELLS`] x [`M_INV_CELLS`] grid of the (q2, q3) torus (the local constants of
+    /// the tracking error; see [`WorkspaceConstants::m_inv_rows_over`]).
+    #[serde(skip)]
+    pub m_inv_table: Vec<[f64; 3]>,
 }
+
+/// Cells per turn of the table of local M^-1 bounds, per axis.
+pub const M_INV_CELLS: usize = 64;
 
 /// Sampled (lower) estimates of the suprema in [`WorkspaceConstants`].
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
@@ -90,17 +99,24 @@ pub struct SampledConstants {
 }
 
 /// |x| for the scalars the constants are evaluated on.
-pub(crate) trait Abs: Scalar {
+pub(crate) trait Abs: ClosedScalar {
     fn abs_s(&self) -> Self;
+    fn inverse(a: &Mat3<Self>) -> Mat3<Self>;
 }
 impl Abs for f64 {
     fn abs_s(&self) -> f64 {
         self.abs()
     }
+    fn inverse(a: &Mat3<f64>) -> Mat3<f64> {
+        inverse3(a)
+    }
 }
 impl Abs for Interval {
     fn abs_s(&self) -> Interval {
         Interval::abs(*self)
+    }
+    fn inverse(a: &Mat3<Interval>) -> Mat3<Interval> {
+        inverse3_preconditioned(a)
     }
 }
 
@@ -118,6 +134,46 @@ pub fn inverse3<T: Scalar>(a: &Mat3<T>) -> Mat3<T> {
     std::array::from_fn(|i| std::array::from_fn(|j| adj[i][j].clone() / det.clone()))
 }
 
+/// A sound enclosure of the inverses of all matrices in the interval matrix `a`, tighter than
+/// [`inverse3`] for narrow boxes (second order in the width instead of first): with C the f64
+/// inverse of the midpoint matrix and E = I - C A (an interval matrix containing I - C A_p for
+/// every point A_p of `a`), if rho = ||E||_inf < 1 then A_p^-1 = sum_k E_p^k C, so
+/// A_p^-1 lies in C + E C widened entrywise by rho^2/(1 - rho) ||C||_inf. Falls back to the
+/// adjugate when rho >= 1.
+pub fn inverse3_preconditioned(a: &Mat3<Interval>) -> Mat3<Interval> {
+    let mid: Mat3<f64> = a.map(|r| r.map(|v| v.mid()));
+    let c = inverse3(&mid);
+    if !c.iter().flatten().all(|v| v.is_finite()) {
+        return inverse3(a);
+    }
+    let ci: Mat3<Interval> = c.map(|r| r.map(Interval::point));
+    let mut e = [[Interval::point(0.0); 3]; 3];
+    let mut rho = Interval::point(0.0);
+    for i in 0..3 {
+        let mut row = Interval::point(0.0);
+        for j in 0..3 {
+            let ca = ci[i][0] * a[0][j] + ci[i][1] * a[1][j] + ci[i][2] * a[2][j];
+            e[i][j] = Interval::point(if i == j { 1.0 } else { 0.0 }) - ca;
+            row = row + e[i][j].mag();
+        }
+        rho = Interval::point(rho.hi().max(row.hi()));
+    }
+    let rho = rho.hi();
+    if !(rho < 0.5) {
+        return inverse3(a);
+    }
+    let cnorm = (0..3).fold(0.0f64, |m, i| {
+        m.max((Interval::point(c[i][0].abs()) + c[i][1].abs() + c[i][2].abs()).hi())
+    });
+    let tail = (Interval::point(rho).sqr() * cnorm / (Interval::point(1.0) - rho)).hi();
+    std::array::from_fn(|i| {
+        std::array::from_fn(|j| {
+            let ec = e[i][0] * ci[0][j] + e[i][1] * ci[1][j] + e[i][2] * ci[2][j];
+            ci[i][j] + ec + Interval::new(-tail, tail)
+        })
+    })
+}
+
 /// sum_k |A_ik| for row i.
 fn row_abs_sum<T: Abs>(a: &Mat3<T>, i: usize) -> T {
     a[i][0].abs_s() + a[i][1].abs_s() + a[i][2].abs_s()
@@ -133,11 +189,11 @@ enum Quantity {
 }
 
 impl Quantity {
-    fn eval<T: Abs>(self, arm: &Planar3, q2: T, q3: T) -> T {
+    fn eval<T: Abs>(self, arm: &Planar3, cf: &ClosedForm, q2: T, q3: T) -> T {
         let q = [T::cst(0.0), q2, q3];
         match self {
             Quantity::MRow(i) => row_abs_sum(&arm.mass_matrix(&q), i),
-            Quantity::MInvRow(i) => row_abs_sum(&inverse3(&arm.mass_matrix(&q)), i),
+            Quantity::MInvRow(i) => row_abs_sum(&T::inverse(&arm.mass_matrix(&q)), i),
             Quantity::CRow(j) => {
                 // Gamma_jkn = C(q, e_n)_jk; sup over |qdot|_2 = 1 of |sum_n Gamma_jkn qdot_n|
                 // is the 2-norm over n
@@ -148,10 +204,12 @@ impl Quantity {
                 })
             }
             Quantity::InvJacobianFrobenius => {
-                let ji = inverse3(&arm.jacobian(&q));
+                // columns of J^-1 by the closed form (det J = l1 l2 sin q2 exactly)
+                let tr = Trig::from_q(&q);
                 let mut s = T::cst(0.0);
-                for row in &ji {
-                    for v in row {
+                for k in 0..3 {
+                    let e = std::array::from_fn(|n| T::cst(if n == k { 1.0 } else { 0.0 }));
+                    for v in cf.inverse_jacobian(&tr, &e) {
                         s = s + v.sqr();
                     }
                 }
@@ -186,11 +244,12 @@ impl Ord for Item {
 /// Sound supremum of `quantity` over the box `domain` of (q2, q3) by branch-and-bound:
 /// returns (sound upper bound, best sampled value, box evaluations).
 fn supremum(arm: &Planar3, quantity: Quantity, domain: [Interval; 2], tolerance: f64) -> (f64, f64, usize) {
+    let cf = ClosedForm::new(arm);
     let upper_of = |b: &[Interval; 2]| {
-        let v = quantity.eval(arm, b[0], b[1]);
+        let v = quantity.eval(arm, &cf, b[0], b[1]);
         if v.is_bounded() { v.hi() } else { f64::INFINITY }
     };
-    let point = |b: &[Interval; 2]| quantity.eval(arm, b[0].mid(), b[1].mid());
+    let point = |b: &[Interval; 2]| quantity.eval(arm, &cf, b[0].mid(), b[1].mid());
     let mut heap = BinaryHeap::new();
     let mut lower = f64::NEG_INFINITY;
     let mut evals = 0usize;
@@ -211,7 +270,10 @@ fn supremum(arm: &Planar3, quantity: Quantity, domain: [Interval; 2], tolerance:
                 Interval::new(cut(domain[1], c), cut(domain[1], c + 1)),
             ];
             lower = lower.max(point(&b));
-            heap.push(Item { upper: upper_of(&b), b });
+            heap.push(Item {
+                upper: upper_of(&b),
+                b,
+            });
             evals += 1;
         }
     }
@@ -221,16 +283,58 @@ fn supremum(arm: &Planar3, quantity: Quantity, domain: [Interval; 2], tolerance:
         if done || evals >= MAX_EVALS {
             return (top.upper, lower, evals);
         }
-        let d = if top.b[0].width() >= top.b[1].width() { 0 } else { 1 };
+        let d = if top.b[0].width() >= top.b[1].width() {
+            0
+        } else {
+            1
+        };
         let m = top.b[d].mid();
         for half in [Interval::new(top.b[d].lo(), m), Interval::new(m, top.b[d].hi())] {
             let mut b = top.b;
             b[d] = half;
             lower = lower.max(point(&b));
-            heap.push(Item { upper: upper_of(&b), b });
+            heap.push(Item {
+                upper: upper_of(&b),
+                b,
+            });
             evals += 1;
         }
     }
+}
+
+/// The table behind [`WorkspaceConstants::m_inv_rows_over`]: per cell of the (q2, q3) torus,
+/// the row sums of |M^-1| enclosed over the cell (bisected 2 x 2, preconditioned inverse).
+fn m_inv_table(arm: &Planar3) -> Vec<[f64; 3]> {
+    let n = M_INV_CELLS;
+    let edge = |k: usize| -std::f64::consts::PI + std::f64::consts::TAU * (k as f64 / n as f64);
+    // cells slightly overlap (a 1e-9 margin) so that the float edges cover the real torus
+    let cell = |k: usize, half: usize| {
+        let (a, b) = (edge(k), edge(k + 1));
+        let m = 0.5 * (a + b);
+        if half == 0 {
+            Interval::new(a - 1e-9, m)
+        } else {
+            Interval::new(m, b + 1e-9)
+        }
+    };
+    let mut out = Vec::with_capacity(n * n);
+    for i in 0..n {
+        for k in 0..n {
+            let mut r = [0.0f64; 3];
+            for hi in 0..2 {
+                for hk in 0..2 {
+                    let q = [Interval::point(0.0), cell(i, hi), cell(k, hk)];
+                    let minv = inverse3_preconditioned(&arm.mass_matrix(&q));
+                    for (row, v) in r.iter_mut().enumerate() {
+                        let s = minv[row][0].abs() + minv[row][1].abs() + minv[row][2].abs();
+                        *v = v.max(if s.is_bounded() { s.hi() } else { f64::INFINITY });
+                    }
+                }
+            }
+            out.push(r);
+        }
+    }
+    out
 }
 
 /// Rounds a product of non-negative floats upward (a sound upper bound).
@@ -249,6 +353,9 @@ impl WorkspaceConstants {
         let mut evals = 0;
         let mut run = |q: Quantity, dom: [Interval; 2]| {
             let (u, l, e) = supremum(arm, q, dom, tolerance);
+            if std::env::var_os("DEFORM_DEBUG_BNB").is_some() {
+                eprintln!("{q:?}: upper {u} lower {l} evals {e}");
+            }
             evals += e;
             (u, l)
         };
@@ -287,7 +394,39 @@ impl WorkspaceConstants {
                 c_bar_row: c.map(|x| x.1),
             },
             box_evaluations: evals,
+            m_inv_table: m_inv_table(arm),
         }
+    }
+
+    /// A sound bound on sup sum_k |(M^-1)_ik| over every q with q2 in `q2` and q3 in `q3`
+    /// (any real angles): the max over the table cells the box overlaps (angles reduced
+    /// modulo 2 pi, cell indices widened by a margin), or the global bound for boxes of a
+    /// turn or more.
+    pub fn m_inv_rows_over(&self, q2: Interval, q3: Interval) -> [f64; 3] {
+        let n = M_INV_CELLS as i64;
+        let cells = |iv: Interval| -> Option<(i64, i64)> {
+            if !iv.is_bounded() || iv.width() >= 6.0 {
+                return None;
+            }
+            let scale = n as f64 / std::f64::consts::TAU;
+            // cell k covers [-pi + k 2pi/n, -pi + (k+1) 2pi/n]
+            let a = ((iv.lo() + std::f64::consts::PI) * scale - 1e-6).floor() as i64;
+            let b = ((iv.hi() + std::f64::consts::PI) * scale + 1e-6).floor() as i64;
+            Some((a, b))
+        };
+        let (Some((a2, b2)), Some((a3, b3))) = (cells(q2), cells(q3)) else {
+            return self.m_inv_row;
+        };
+        let mut out = [0.0f64; 3];
+        for i in a2..=b2 {
+            for k in a3..=b3 {
+                let c = &self.m_inv_table[(i.rem_euclid(n) * n + k.rem_euclid(n)) as usize];
+                for r in 0..3 {
+                    out[r] = out[r].max(c[r]);
+                }
+            }
+        }
+        out
     }
 
     /// The constants of `arm` with the default tolerance, computed on first use and cached

@@ -42,13 +42,25 @@ impl<'d, 'a> SuperimposedGrid<'d, 'a> {
     /// The grid of `d` with `segments` = K >= 1 equal deformation segments.
     pub fn new(d: &'d Deformed<'a>, segments: usize) -> Self {
         let segments = segments.max(1);
-        Self { d, segments, a: 0.0, piece: 0, knot: 1, eps: MERGE_TOLERANCE * d.t_h, done: false }
+        Self {
+            d,
+            segments,
+            a: 0.0,
+            piece: 0,
+            knot: 1,
+            eps: MERGE_TOLERANCE * d.t_h,
+            done: false,
+        }
     }
 
     /// Knot time k t_h / K.
     #[inline]
     fn knot_time(&self, k: usize) -> f64 {
-        if k >= self.segments { self.d.t_h } else { self.d.t_h * (k as f64 / self.segments as f64) }
+        if k >= self.segments {
+            self.d.t_h
+        } else {
+            self.d.t_h * (k as f64 / self.segments as f64)
+        }
     }
 }
 
@@ -81,7 +93,12 @@ impl Iterator for SuperimposedGrid<'_, '_> {
         self.a = t1;
         let mid = 0.5 * (t0 + t1);
         let segment = ((mid / self.d.t_h * self.segments as f64) as usize).min(self.segments - 1);
-        Some(GridInterval { t0, t1, piece, segment })
+        Some(GridInterval {
+            t0,
+            t1,
+            piece,
+            segment,
+        })
     }
 }
 

@@ -51,7 +51,9 @@ mod tests {
                 let n = ((iv.mid() - a) / (2.0 * PI)).round();
                 a + 2.0 * PI * n
             };
-            assert!(q[0].contains(wrap(qp[0], q[0])) && q[1].contains(qp[1]) && q[2].contains(wrap(qp[2], q[2])));
+            assert!(
+                q[0].contains(wrap(qp[0], q[0])) && q[1].contains(qp[1]) && q[2].contains(wrap(qp[2], q[2]))
+            );
         }
     }
 }

@@ -30,7 +30,10 @@ impl<'a> JointSampler<'a> {
         let mut prev: Option<f64> = None;
         for k in 0..=n {
             let (x, _, _) = deformed.sample(k as f64 * step);
-            let q1 = arm.inverse_kinematics_branch(&x).map(|q| q[0]).unwrap_or(f64::NAN);
+            let q1 = arm
+                .inverse_kinematics_branch(&x)
+                .map(|q| q[0])
+                .unwrap_or(f64::NAN);
             let q1 = match prev {
                 Some(p) if q1.is_finite() && p.is_finite() => q1 + TAU * ((p - q1) / TAU).round(),
                 _ => q1,
@@ -40,7 +43,12 @@ impl<'a> JointSampler<'a> {
             }
             q1_ref.push(q1);
         }
-        Self { deformed: *deformed, arm: arm.clone(), step, q1_ref }
+        Self {
+            deformed: *deformed,
+            arm: arm.clone(),
+            step,
+            q1_ref,
+        }
     }
 
     /// Motion time t_h.

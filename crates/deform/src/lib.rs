@@ -35,7 +35,8 @@ pub mod stored;
 pub mod tracking;
 
 pub use check::{
-    BoundKind, Binding, Checker, Evaluator, IntervalReport, KindVerdict, Report, Settings, TrackingReport, Verdict,
+    Binding, BoundKind, Checker, Evaluator, IntervalReport, KindVerdict, Report, Settings, TrackingReport,
+    Verdict,
 };
 pub use constants::{SampledConstants, WorkspaceConstants, inverse3};
 pub use error::{Boundary, DeformError};

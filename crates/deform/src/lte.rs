@@ -41,7 +41,11 @@ pub struct Goal {
 impl Goal {
     /// A goal that moves only the end state.
     pub fn to_end(end: BoundaryState) -> Self {
-        Self { start: None, end: Some(end), motion_time: None }
+        Self {
+            start: None,
+            end: Some(end),
+            motion_time: None,
+        }
     }
 
     /// Sets a new start state.
@@ -109,7 +113,11 @@ fn reachable(arm: &Planar3, which: Boundary, state: &BoundaryState) -> Result<()
 /// Errors: a non-finite goal, t_h <= 0 or not finite, a boundary pose that inverse kinematics
 /// cannot reach inside the workspace. Whether the motion *between* the boundaries stays in the
 /// workspace is the checker's verdict, not an error.
-pub fn retarget<'a>(arm: &Planar3, stored: &'a StoredTrajectory, goal: &Goal) -> Result<Deformed<'a>, DeformError> {
+pub fn retarget<'a>(
+    arm: &Planar3,
+    stored: &'a StoredTrajectory,
+    goal: &Goal,
+) -> Result<Deformed<'a>, DeformError> {
     let tf = stored.tf();
     let t_h = goal.motion_time.unwrap_or(tf);
     if !(t_h.is_finite() && t_h > 0.0) {
@@ -137,7 +145,16 @@ pub fn retarget<'a>(arm: &Planar3, stored: &'a StoredTrajectory, goal: &Goal) ->
         delta[c] = Cubic::hermite(dp0, dv0, dp1, dv1, t_h);
         control_points[c] = [dp0, dp0 + dv0 * t_h / 3.0, dp1 - dv1 * t_h / 3.0, dp1];
     }
-    Ok(Deformed { stored, t_h, r, node_scale, delta, control_points, start, end })
+    Ok(Deformed {
+        stored,
+        t_h,
+        r,
+        node_scale,
+        delta,
+        control_points,
+        start,
+        end,
+    })
 }
 
 impl<'a> Deformed<'a> {
@@ -180,7 +197,11 @@ impl<'a> Deformed<'a> {
     /// Scaled node time tau_j = t_j t_h / tf (tau_N = t_h exactly).
     #[inline]
     pub fn node_time(&self, j: usize) -> f64 {
-        if j >= self.stored.intervals() { self.t_h } else { self.stored.t[j] * self.node_scale }
+        if j >= self.stored.intervals() {
+            self.t_h
+        } else {
+            self.stored.t[j] * self.node_scale
+        }
     }
 
     /// Index j of the stored piece that holds time t (clamped into [0, N-1]).
@@ -236,7 +257,11 @@ impl<'a> Deformed<'a> {
     pub(crate) fn parts_about(&self, j: usize, t0: f64, rp: &[Interval; 4]) -> ([CubicI; 3], [CubicI; 3]) {
         let sigma0 = Interval::point(self.r) * (Interval::point(t0) - Interval::point(self.node_time(j)));
         let t0i = Interval::point(t0);
-        let stored = std::array::from_fn(|c| CubicI::from_cubic(&self.stored.pieces[j][c]).shifted(sigma0).time_scaled(rp));
+        let stored = std::array::from_fn(|c| {
+            CubicI::from_cubic(&self.stored.pieces[j][c])
+                .shifted(sigma0)
+                .time_scaled(rp)
+        });
         let delta = std::array::from_fn(|c| CubicI::from_cubic(&self.delta[c]).shifted(t0i));
         (stored, delta)
     }

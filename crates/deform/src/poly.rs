@@ -22,7 +22,12 @@ impl Cubic {
     /// the paper's (7) (a_j,k there are these coefficients times h^k).
     pub fn hermite(p0: f64, v0: f64, p1: f64, v1: f64, h: f64) -> Cubic {
         let d = (p1 - p0) / h;
-        Cubic([p0, v0, (3.0 * d - 2.0 * v0 - v1) / h, (v0 + v1 - 2.0 * d) / (h * h)])
+        Cubic([
+            p0,
+            v0,
+            (3.0 * d - 2.0 * v0 - v1) / h,
+            (v0 + v1 - 2.0 * d) / (h * h),
+        ])
     }
 
     /// (p(s), p'(s), p''(s)) in f64 (Horner).
@@ -41,7 +46,12 @@ impl Cubic {
     pub fn bernstein(&self, len: f64) -> [f64; 4] {
         let [c0, c1, c2, c3] = self.0;
         let (a1, a2, a3) = (c1 * len, c2 * len * len, c3 * len * len * len);
-        [c0, c0 + a1 / 3.0, c0 + 2.0 * a1 / 3.0 + a2 / 3.0, c0 + a1 + a2 + a3]
+        [
+            c0,
+            c0 + a1 / 3.0,
+            c0 + 2.0 * a1 / 3.0 + a2 / 3.0,
+            c0 + a1 + a2 + a3,
+        ]
     }
 }
 

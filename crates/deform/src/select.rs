@@ -21,7 +21,10 @@ pub struct EntryMetric {
 
 impl Default for EntryMetric {
     fn default() -> Self {
-        Self { angle_length: 0.1, time_constant: 0.25 }
+        Self {
+            angle_length: 0.1,
+            time_constant: 0.25,
+        }
     }
 }
 
@@ -30,7 +33,10 @@ impl EntryMetric {
     pub fn distance_squared(&self, a: &BoundaryState, b: &BoundaryState) -> f64 {
         let (l, t) = (self.angle_length, self.time_constant);
         let d = |i: usize| a[i] - b[i];
-        d(0).powi(2) + d(1).powi(2) + (l * d(2)).powi(2) + t * t * (d(3).powi(2) + d(4).powi(2) + (l * d(5)).powi(2))
+        d(0).powi(2)
+            + d(1).powi(2)
+            + (l * d(2)).powi(2)
+            + t * t * (d(3).powi(2) + d(4).powi(2) + (l * d(5)).powi(2))
     }
 }
 
@@ -38,7 +44,11 @@ impl EntryMetric {
 /// [`EntryMetric`]: the sum of the squared distances of the end states and, when `start` is
 /// given, of the start states. Failed entries and entries without a trajectory are skipped;
 /// ties go to the first. `None` if no entry qualifies.
-pub fn nearest_entry(entries: &[Entry], goal: &BoundaryState, start: Option<&BoundaryState>) -> Option<usize> {
+pub fn nearest_entry(
+    entries: &[Entry],
+    goal: &BoundaryState,
+    start: Option<&BoundaryState>,
+) -> Option<usize> {
     nearest_entry_with(entries, goal, start, &EntryMetric::default())
 }
 

@@ -67,7 +67,15 @@ fn hermite_pieces(traj: &Trajectory) -> Vec<[Cubic; 3]> {
     (0..traj.t.len() - 1)
         .map(|j| {
             let h = traj.t[j + 1] - traj.t[j];
-            std::array::from_fn(|c| Cubic::hermite(traj.x[j][c], traj.xd[j][c], traj.x[j + 1][c], traj.xd[j + 1][c], h))
+            std::array::from_fn(|c| {
+                Cubic::hermite(
+                    traj.x[j][c],
+                    traj.xd[j][c],
+                    traj.x[j + 1][c],
+                    traj.xd[j + 1][c],
+                    h,
+                )
+            })
         })
         .collect()
 }
@@ -79,7 +87,10 @@ impl StoredTrajectory {
         validate(traj)?;
         let n = traj.t.len();
         if summaries.len() != n - 1 {
-            return Err(DeformError::SummaryMismatch { intervals: n - 1, summaries: summaries.len() });
+            return Err(DeformError::SummaryMismatch {
+                intervals: n - 1,
+                summaries: summaries.len(),
+            });
         }
         let state = |j: usize| -> BoundaryState {
             let (x, v) = (traj.x[j], traj.xd[j]);
@@ -98,12 +109,18 @@ impl StoredTrajectory {
     /// an error.
     pub fn from_entry(entry: &Entry) -> Result<Self, DeformError> {
         if let EntryStatus::Failed { reason } = &entry.status {
-            return Err(DeformError::FailedEntry { name: entry.name.clone(), reason: reason.clone() });
+            return Err(DeformError::FailedEntry {
+                name: entry.name.clone(),
+                reason: reason.clone(),
+            });
         }
-        let traj = entry.trajectory.as_ref().ok_or_else(|| DeformError::FailedEntry {
-            name: entry.name.clone(),
-            reason: "it holds no trajectory".into(),
-        })?;
+        let traj = entry
+            .trajectory
+            .as_ref()
+            .ok_or_else(|| DeformError::FailedEntry {
+                name: entry.name.clone(),
+                reason: "it holds no trajectory".into(),
+            })?;
         Self::new(traj, &entry.intervals)
     }
 
@@ -186,7 +203,13 @@ pub fn summarize_intervals(arm: &Planar3, traj: &Trajectory) -> Result<Vec<Inter
 }
 
 /// Encloses q over [s0, s0 + len] of the cubics `ci` (Taylor about 0) by bisection.
-fn enclose_q(arm: &Planar3, ci: &[CubicI; 3], s0: Interval, len: Interval, depth: u32) -> Result<[Interval; 3], robot::IkError> {
+fn enclose_q(
+    arm: &Planar3,
+    ci: &[CubicI; 3],
+    s0: Interval,
+    len: Interval,
+    depth: u32,
+) -> Result<[Interval; 3], robot::IkError> {
     let try_here = || {
         let sh: [CubicI; 3] = std::array::from_fn(|c| ci[c].shifted(s0));
         let xbox = std::array::from_fn(|c| sh[c].bernstein_hull(len));

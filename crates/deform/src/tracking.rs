@@ -45,7 +45,10 @@ pub struct Gains {
 
 impl Gains {
     /// The paper's gains kp = (1369, 1089, 841), kv = (74, 66, 58): critically damped.
-    pub const PAPER: Gains = Gains { kp: [1369.0, 1089.0, 841.0], kv: [74.0, 66.0, 58.0] };
+    pub const PAPER: Gains = Gains {
+        kp: [1369.0, 1089.0, 841.0],
+        kv: [74.0, 66.0, 58.0],
+    };
 
     /// Whether every gain is finite and > 0 (the error dynamics are then stable).
     pub fn is_valid(&self) -> bool {
@@ -133,7 +136,11 @@ pub fn impulse_l1(p: f64, q: f64, kv: f64, kp: f64) -> f64 {
                 Some(k)
             } else {
                 let g = d.sqrt();
-                if g * k < 1.0 { Some((g * k).atanh() / g) } else { None }
+                if g * k < 1.0 {
+                    Some((g * k).atanh() / g)
+                } else {
+                    None
+                }
             }
         } else {
             None

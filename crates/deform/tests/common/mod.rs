@@ -36,7 +36,13 @@ pub fn synthetic_trajectory(arm: &Planar3, start: [f64; 6], end: [f64; 6], tf: f
     let v0 = arm.inverse_velocity(&q0, &[start[3], start[4], start[5]]);
     let v1 = arm.inverse_velocity(&q1, &[end[3], end[4], end[5]]);
     let poly = JointPolynomial::quintic_boundary([q0, v0, [0.0; 3]], [q1, v1, [0.0; 3]], tf);
-    let mut tr = Trajectory { t: vec![], x: vec![], xd: vec![], xdd: vec![], tau: vec![] };
+    let mut tr = Trajectory {
+        t: vec![],
+        x: vec![],
+        xd: vec![],
+        xdd: vec![],
+        tau: vec![],
+    };
     for j in 0..=n {
         let t = if j == n { tf } else { tf * j as f64 / n as f64 };
         let (q, qd, qdd) = poly.sample(t);
