@@ -710,9 +710,19 @@ impl Checker {
         let (_, eb, edb, ub) = w;
         acc.evals += 1;
         let tau_max = limits(&self.arm);
-        let loose = (0..3).any(|i| !tau[i].is_bounded() || tau[i].width() > s.split_tolerance * tau_max[i]);
-        if loose && depth < s.split_depth {
-            return split(self, w_running, acc);
+        if depth < s.split_depth {
+            // the overestimation is at most mag(tau) - |tau(point)| for any point of the
+            // interval; cheap test on the width first, then against the nominal torque at
+            // the midpoint (f64)
+            let tol = |i: usize| s.split_tolerance * tau_max[i];
+            let wide = (0..3).any(|i| !tau[i].is_bounded() || tau[i].width() > tol(i));
+            if wide {
+                let p = self.nominal_torque(x, len.mid() * 0.5);
+                let loose = (0..3).any(|i| !tau[i].is_bounded() || !(tau[i].mag() - p[i].abs() <= tol(i)));
+                if loose {
+                    return split(self, w_running, acc);
+                }
+            }
         }
         *w_running = vmax(*w_running, w_here);
         acc.tau = vmax(
@@ -725,6 +735,24 @@ impl Checker {
         acc.ed = vmax(acc.ed, edb);
         acc.u = vmax(acc.u, ub);
         acc.q2 = Some(acc.q2.map_or(q[1], |h| h.hull(q[1])));
+    }
+
+    /// The commanded torque without disturbance (e = 0, u = 0) at offset `s` of the cubics
+    /// `x` (f64, midpoints of their coefficients): a point of the torque's range, used only to
+    /// decide where to split. NaN where IK fails.
+    fn nominal_torque(&self, x: &[CubicI; 3], s: f64) -> [f64; 3] {
+        let e: [[f64; 3]; 3] = std::array::from_fn(|c| crate::poly::Cubic(x[c].0.map(|v| v.mid())).eval(s));
+        let pos = [e[0][0], e[1][0], e[2][0]];
+        let Ok(q) = self.arm.inverse_kinematics_branch(&pos) else {
+            return [f64::NAN; 3];
+        };
+        let tr = Trig::from_q(&q);
+        let cf = &self.closed;
+        let qd = cf.inverse_jacobian(&tr, &[e[0][1], e[1][1], e[2][1]]);
+        let om = Planar3::absolute_angles(&qd);
+        let jd = cf.jdot_qdot(&tr, &om);
+        let qdd = cf.inverse_jacobian(&tr, &std::array::from_fn(|i| e[i][2] - jd[i]));
+        cf.inverse_dynamics(&tr, &qd, &qdd)
     }
 
     /// d_bar times the row sums of |M^-1|, capped by the global bound.

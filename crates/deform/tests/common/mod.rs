@@ -84,3 +84,119 @@ impl Reference for DeformedReference<'_> {
         self.0.sample(t)
     }
 }
+
+/// Knots of a report's grid: every interval start and the last end.
+pub fn knots(rep: &deform::Report) -> Vec<f64> {
+    let mut k: Vec<f64> = rep.intervals.iter().map(|i| i.t0).collect();
+    k.push(rep.intervals.last().unwrap().t1);
+    k
+}
+
+/// Per grid interval and joint, the simulated max |tau_i| over every model of `set`; also
+/// asserts the simulated tracking errors stay inside the report's sound bounds.
+pub fn simulated_worst(
+    arm: &Planar3,
+    d: &Deformed<'_>,
+    rep: &deform::Report,
+    set: &sim::DisturbanceSet,
+) -> Vec<[f64; 3]> {
+    let reference = DeformedReference::new(arm, d);
+    let knots = knots(rep);
+    let mut worst = vec![[0.0f64; 3]; rep.intervals.len()];
+    for model in &set.entries {
+        let mut m = model.model.clone();
+        let rec = sim::simulate(arm, &reference, &sim::Gains::PAPER, &mut m, sim::DEFAULT_STEP)
+            .expect("simulation runs");
+        let (e, ed) = (rec.max_abs_error(), rec.max_abs_error_rate());
+        for i in 0..3 {
+            assert!(
+                e[i] <= rep.tracking.e[i] * (1.0 + 1e-9) + 1e-12,
+                "{}: |e_{i}| {} > {}",
+                model.name,
+                e[i],
+                rep.tracking.e[i]
+            );
+            assert!(
+                ed[i] <= rep.tracking.edot[i] * (1.0 + 1e-9) + 1e-12,
+                "{}: |edot_{i}| {} > {}",
+                model.name,
+                ed[i],
+                rep.tracking.edot[i]
+            );
+        }
+        for (w, p) in worst
+            .iter_mut()
+            .zip(sim::max_abs_torque_per_interval(&rec, &knots))
+        {
+            for i in 0..3 {
+                w[i] = w[i].max(p[i]);
+            }
+        }
+    }
+    worst
+}
+
+/// (violations, bound/simulated on the binding interval, max bound/max simulated on the
+/// binding joint) of a report against simulated per-interval maxima.
+pub fn compare(rep: &deform::Report, worst: &[[f64; 3]]) -> (usize, f64, f64) {
+    let mut violations = 0;
+    for (n, (ir, w)) in rep.intervals.iter().zip(worst).enumerate() {
+        for i in 0..3 {
+            if !(w[i] <= ir.tau_sound[i]) {
+                violations += 1;
+                eprintln!(
+                    "VIOLATION interval {n} [{:.4}, {:.4}] joint {}: simulated {} > bound {}",
+                    ir.t0,
+                    ir.t1,
+                    i + 1,
+                    w[i],
+                    ir.tau_sound[i]
+                );
+            }
+        }
+    }
+    let b = rep.sound.binding.unwrap();
+    let j = b.joint;
+    let sim_joint = worst.iter().fold(0.0f64, |m, w| m.max(w[j]));
+    (
+        violations,
+        b.bound / worst[b.interval][j],
+        rep.sound.max_bound[j] / sim_joint,
+    )
+}
+
+/// Random goals near SPEC's `paper-deform` (end pose and velocity perturbed, half of them
+/// with a new start, t_h in [0.8, 1.3]) with a d_bar of 0.01 or 0.
+pub fn random_goals(seed: u64, n: usize) -> Vec<(Goal, f64)> {
+    use rand::{Rng, SeedableRng};
+    let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            let scale = [0.05, 0.05, 0.2, 0.3, 0.3, 0.3];
+            let end: [f64; 6] = std::array::from_fn(|i| DEFORM_END[i] + scale[i] * r.random_range(-1.0..1.0));
+            let t_h = r.random_range(0.8..1.3);
+            let mut goal = Goal::to_end(end).with_motion_time(t_h);
+            if r.random_bool(0.5) {
+                goal = goal.with_start(std::array::from_fn(|i| {
+                    START[i] + 0.3 * scale[i] * r.random_range(-1.0..1.0)
+                }));
+            }
+            (goal, if r.random_bool(0.5) { 0.01 } else { 0.0 })
+        })
+        .collect()
+}
+
+/// The reduced disturbance set used for random goals: every worst-case torque and feedback
+/// model, the constant corners, two random bang-bangs and the torque-sign feedbacks.
+pub fn reduced_set(d_bar: f64, seed: u64) -> sim::DisturbanceSet {
+    let mut set = sim::DisturbanceSet::standard(d_bar, seed);
+    set.entries.retain(|m| {
+        m.name.starts_with("worst-tau")
+            || m.name.starts_with("worst-u")
+            || m.name.starts_with("const")
+            || m.name.contains("#0")
+            || m.name.contains("#2")
+            || m.name.contains("sign(tau)")
+    });
+    set
+}
