@@ -3,12 +3,20 @@
 //! [`sqp`] solves, with exact first and second derivatives from the generic robot model through
 //! num-dual.
 //!
-//! ```ignore
-//! let arm = robot::Planar3::from_spec(&robot::RobotSpec::from_file("configs/planar3.toml")?);
-//! let nlp = collocation::Collocation::new(arm, collocation::OcpProblem::paper())?;
-//! let sol = nlp.solve(sqp::SqpSettings::default())?;
-//! assert!(sol.is_solved(1e-8));
-//! let traj = sol.trajectory.unwrap(); // t, x, xd, xdd, tau at the nodes
+//! ```no_run
+//! use collocation::{Collocation, OcpProblem};
+//! use robot::{Planar3, RobotSpec};
+//! use sqp::SqpSettings;
+//!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let arm = Planar3::from_spec(&RobotSpec::from_file("configs/planar3.toml".as_ref())?);
+//! let nlp = Collocation::new(arm, OcpProblem::paper())?;
+//! let sol = nlp.solve(SqpSettings::default().max_iter(1000))?;
+//! assert!(sol.is_solved(1e-8)); // SPEC §3: converged, defects <= 1e-8
+//! let traj = sol.trajectory.expect("the solution evaluates"); // t, x, xd, xdd, tau at the nodes
+//! println!("J = {}, {} nodes", sol.sqp.stats.objective, traj.t.len());
+//! # Ok(())
+//! # }
 //! ```
 
 // Index loops mirror the subscripts of the formulas they implement.

@@ -165,12 +165,13 @@ where
     let prod: [B; 6] = std::array::from_fn(|p| qd[pairs[p].0] * qd[pairs[p].1]);
     let fr = arm.friction_torque(&qd);
     let rhs: Vec3<B> = std::array::from_fn(|j| {
-        let cqd = (0..6).fold(B::cst(0.0), |s, p| s + B::lift(&gsym[j][p]) * prod[p]);
-        B::lift(&grav[j]) - tau[j] + cqd + fr[j]
+        let cqd = (0..6).fold(B::lift(&(grav[j] - tau[j])), |s, p| {
+            s + B::lift(&gsym[j][p]) * prod[p]
+        });
+        cqd + fr[j]
     });
-    // qddot = M^-1 (tau - C qdot - G - F) = -M^-1 rhs
-    let mqdd = mat_vec(&lift33(&minv), &rhs);
-    let jq = mat_vec(&lift33(&jac), &mqdd);
+    // J qddot = J M^-1 (tau - C qdot - G - F) = -gain rhs, with the gain from the pose pass
+    let jq = mat_vec(&lift33(&gain), &rhs);
     let jdqd = arm.jdot_qdot(&qb, &qd);
     let out = [
         jdqd[0] - jq[0],

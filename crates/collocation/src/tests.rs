@@ -313,3 +313,45 @@ fn split_evaluation_matches_the_nine_input_reference_at_all_orders() {
         }
     }
 }
+
+#[test]
+#[ignore = "timing, run in release with --nocapture"]
+fn point_evaluation_times() {
+    let arm = planar3();
+    let z: [f64; NZ] = [0.1, 0.35, 0.7, 0.2, -0.3, 0.5, 3.0, -1.0, 0.2];
+    let cost = CostKind::EffortAboveGravity;
+    let best = |f: &mut dyn FnMut()| {
+        (0..20)
+            .map(|_| {
+                let t = std::time::Instant::now();
+                for _ in 0..200 {
+                    f();
+                }
+                t.elapsed().as_secs_f64() * 1e6 / 200.0
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut p1 = Point1::default();
+    let mut p2 = Point2::default();
+    eprintln!(
+        "eval0 {:.2} us",
+        best(&mut || drop(std::hint::black_box(eval0(&arm, cost, &z))))
+    );
+    eprintln!(
+        "eval1 {:.2} us",
+        best(&mut || eval1(&arm, cost, std::hint::black_box(&z), &mut p1).unwrap())
+    );
+    eprintln!(
+        "eval2 {:.2} us",
+        best(&mut || eval2(&arm, cost, std::hint::black_box(&z), &mut p2).unwrap())
+    );
+    let zd: [Dual2SVec64<NZ>; NZ] = std::array::from_fn(|i| Dual2SVec64::from_re(z[i]).derivative(i));
+    eprintln!(
+        "reference Dual2SVec64<9> {:.2} us",
+        best(&mut || drop(std::hint::black_box(point_functions(
+            &arm,
+            cost,
+            std::hint::black_box(&zd)
+        ))))
+    );
+}

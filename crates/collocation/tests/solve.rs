@@ -1,0 +1,132 @@
+//! Solving SPEC §3's nominal problem `paper` with the sqp crate, against the objective values
+//! of an independent dense Newton-KKT method with a filter line search
+//! (`tests/reference_newton.rs`), which converges on this NLP in about 20 iterations.
+//!
+//! Ignored for now because slow: the sqp crate's l1-merit line search creeps on this problem
+//! (step lengths ~1e-3 while a joint velocity crosses the steep smooth Coulomb term), so a
+//! solve takes about 300 iterations and several seconds; it does converge, to the reference. Run with `cargo test --release -p collocation --test
+//! solve -- --ignored --nocapture`.
+
+mod common;
+
+use collocation::{OcpProblem, OcpSolution};
+use sqp::{Nlp, SqpSettings};
+
+/// Objectives of the `paper` problem found by `reference_newton::reference_filter_newton`
+/// (converged to defects <= 1e-11 and relative stationarity <= 1e-9).
+const REFERENCE: [(usize, f64); 3] = [(20, 0.857024400828), (40, 0.857129496418), (80, 0.857141114199)];
+
+fn settings() -> SqpSettings {
+    SqpSettings::default().max_iter(1000)
+}
+
+fn report(label: &str, s: &OcpSolution) {
+    let st = &s.sqp.stats;
+    eprintln!(
+        "{label}: {:?} after {} SQP iterations, {} QP solves, {} QP iterations, objective {:.12}, \
+         infeasibility {:.1e}, kkt {:.1e}, {:.1?} (derivatives {:.1?}, QP {:.1?}, line search {:.1?})",
+        st.status,
+        st.iterations,
+        st.qp_solves,
+        st.qp_iterations,
+        st.objective,
+        st.constraint_violation,
+        st.kkt_residual,
+        s.elapsed,
+        st.times.derivatives,
+        st.times.qp,
+        st.times.line_search
+    );
+}
+
+/// SPEC §3's "solved": converged, defects and boundary residuals <= 1e-8, stationarity <= 1e-6
+/// relative to the cost gradient, torques within their limits; returns the objective.
+fn solve_and_check(n: usize) -> f64 {
+    solve_problem_and_check(OcpProblem::paper().with_intervals(n)).0
+}
+
+/// As [`solve_and_check`] for any problem; returns the objective and the final time.
+fn solve_problem_and_check(p: OcpProblem) -> (f64, f64) {
+    let n = p.intervals;
+    let nlp = common::nlp(p);
+    let sol = nlp.solve(settings()).unwrap();
+    report(&format!("N = {n}"), &sol);
+    assert!(
+        sol.sqp.stats.status.is_converged(),
+        "N = {n}: {:?}",
+        sol.sqp.stats.status
+    );
+    let r = sol.residuals.as_ref().unwrap();
+    assert!(
+        sol.is_solved(1e-8),
+        "N = {n}: defect {:e}, boundary {:e}",
+        r.max_defect,
+        r.max_boundary
+    );
+    let mut g = vec![0.0; nlp.n_vars()];
+    nlp.gradient(&sol.sqp.x, &mut g).unwrap();
+    let gscale = g.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+    assert!(
+        sol.sqp.stats.kkt_residual <= 1e-6 * gscale,
+        "N = {n}: kkt {:e}",
+        sol.sqp.stats.kkt_residual
+    );
+    assert!(
+        r.torque_ratio.iter().all(|&t| t <= 1.0 + 1e-9),
+        "N = {n}: torques {:?}",
+        r.torque_ratio
+    );
+    let arm = nlp.arm();
+    assert!(r.q2_range.0 >= arm.q2_min - 1e-9 && r.q2_range.1 <= arm.q2_max + 1e-9);
+    let traj = sol.trajectory.as_ref().unwrap();
+    assert_eq!(traj.t.len(), n + 1);
+    assert!((traj.t[n] - r.tf).abs() < 1e-12 && traj.xdd.len() == n + 1);
+    (r.objective, r.tf)
+}
+
+/// The whole chain (NLP, SQP, extraction) on a grid small enough to be quick.
+#[test]
+fn a_coarse_grid_of_the_paper_problem_solves_end_to_end() {
+    let (f, tf) = solve_problem_and_check(OcpProblem::paper().with_intervals(5));
+    assert_eq!(tf, 1.0);
+    // the finer grids' optimum is 0.857; five intervals cannot resolve the motion as well
+    assert!(f > 0.5 && f < 0.9, "objective {f}");
+}
+
+#[test]
+#[ignore = "slow: about 70 SQP iterations"]
+fn free_final_time_solves_inside_its_bounds() {
+    let p = OcpProblem {
+        time_weight: Some(0.5),
+        ..OcpProblem::paper().with_intervals(10)
+    };
+    let (f, tf) = solve_problem_and_check(p);
+    eprintln!("free tf, w = 0.5, N = 10: objective {f:.10}, tf = {tf:.6}");
+    assert!(tf > 0.2 && tf < 5.0 && (tf - 1.0).abs() > 1e-3, "tf = {tf}");
+}
+
+#[test]
+#[ignore = "slow: the sqp line search needs ~300 iterations on this NLP (see the module docs)"]
+fn paper_problem_solves_to_spec_tolerances() {
+    let f = solve_and_check(40);
+    let want = REFERENCE[1].1;
+    assert!(
+        (f - want).abs() <= 1e-6 * want,
+        "objective {f} vs reference {want}"
+    );
+}
+
+#[test]
+#[ignore = "slow: the sqp line search needs ~300 iterations on this NLP (see the module docs)"]
+fn coarser_and_finer_grids_converge_to_nearly_the_same_objective() {
+    let f20 = solve_and_check(20);
+    let f80 = solve_and_check(80);
+    for (f, (_, want)) in [(f20, REFERENCE[0]), (f80, REFERENCE[2])] {
+        assert!(
+            (f - want).abs() <= 1e-6 * want,
+            "objective {f} vs reference {want}"
+        );
+    }
+    // Hermite-Simpson is fourth order: the objective moves by 1e-4 from N = 20 to 40, 1e-5 to 80
+    assert!((f20 - f80).abs() <= 2e-4 * f80, "N = 20: {f20}, N = 80: {f80}");
+}
