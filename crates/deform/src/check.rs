@@ -415,6 +415,16 @@ fn sym(a: f64) -> Interval {
     Interval::new(-a, a)
 }
 
+/// a b rounded up for a, b >= 0; exactly 0 when either is 0 (no disturbance, no error).
+#[inline]
+fn mul_up(a: f64, b: f64) -> f64 {
+    if a == 0.0 || b == 0.0 {
+        0.0
+    } else {
+        up(Interval::point(a) * b)
+    }
+}
+
 /// Sound upper bound of a non-negative expression evaluated on intervals.
 #[inline]
 fn up(v: Interval) -> f64 {
@@ -436,11 +446,13 @@ impl Checker {
     ) -> Result<Self, DeformError> {
         settings.validate()?;
         let error_gains = ErrorGains::new(&settings.gains);
-        let d = Interval::point(settings.d_bar);
-        let w_global: [f64; 3] = std::array::from_fn(|i| up(d * constants.m_inv_row[i]));
+        let w_global: [f64; 3] = std::array::from_fn(|i| mul_up(settings.d_bar, constants.m_inv_row[i]));
         let e_global = tracking_bounds(&error_gains, &w_global);
-        let (e_p, ed_p, edd_p) =
-            paper_error_bounds(&error_gains, &settings.gains, up(d * constants.m_inv_bar));
+        let (e_p, ed_p, edd_p) = paper_error_bounds(
+            &error_gains,
+            &settings.gains,
+            mul_up(settings.d_bar, constants.m_inv_bar),
+        );
         let e_paper = (vmax(e_p, e_global.0), vmax(ed_p, e_global.1));
         let g = &settings.gains;
         let tracking = TrackingReport {
@@ -674,8 +686,8 @@ impl Checker {
                     let rows = self
                         .constants
                         .m_inv_rows_over(q[1] + sym(e0[1]), q[2] + sym(e0[2]));
-                    let dbar = Interval::point(s.d_bar);
-                    let wl: [f64; 3] = std::array::from_fn(|i| up(dbar * rows[i]).min(self.w_global[i]));
+                    let wl: [f64; 3] =
+                        std::array::from_fn(|i| mul_up(s.d_bar, rows[i]).min(self.w_global[i]));
                     (wl, vmax(*w_running, wl))
                 } else {
                     (self.w_global, self.w_global)
@@ -758,10 +770,9 @@ impl Checker {
     /// d_bar times the row sums of |M^-1|, capped by the global bound.
     #[inline]
     fn local_w(&self, minv: &robot::Mat3<Interval>) -> [f64; 3] {
-        let dbar = Interval::point(self.settings.d_bar);
         std::array::from_fn(|i| {
             let r = minv[i][0].abs_s() + minv[i][1].abs_s() + minv[i][2].abs_s();
-            up(dbar * r).min(self.w_global[i])
+            mul_up(self.settings.d_bar, up(r)).min(self.w_global[i])
         })
     }
 

@@ -120,15 +120,15 @@ impl ClosedForm {
         for j in 0..3 {
             for k in 0..3 {
                 if j == k {
-                    m[0][j][k] = m[0][j][k] + arm.armature[j];
+                    m[0][j][k] += arm.armature[j];
                 }
                 for i in j.max(k)..3 {
-                    m[0][j][k] = m[0][j][k] + arm.inertia[i];
+                    m[0][j][k] += arm.inertia[i];
                     for a in j..=i {
                         for b in k..=i {
                             let v = lever(i, a) * lever(i, b) * arm.mass[i];
                             let n = bin(a, b);
-                            m[n][j][k] = m[n][j][k] + v;
+                            m[n][j][k] += v;
                         }
                     }
                 }
@@ -156,7 +156,7 @@ impl ClosedForm {
                 for k in 0..3 {
                     for n in 1..3 {
                         let mi = mono_index(k, n);
-                        h[j][mi][t] = h[j][mi][t] + dm(n, j, k, t);
+                        h[j][mi][t] += dm(n, j, k, t);
                     }
                 }
                 // - 1/2 sum_k,n dM_kn/dq_j qdot_k qdot_n
@@ -164,7 +164,7 @@ impl ClosedForm {
                     for k in 0..3 {
                         for n in 0..3 {
                             let mi = mono_index(k, n);
-                            h[j][mi][t] = h[j][mi][t] - dm(j, k, n, t) * 0.5;
+                            h[j][mi][t] -= dm(j, k, n, t) * 0.5;
                         }
                     }
                 }

@@ -39,7 +39,7 @@ pub const DEFAULT_TOLERANCE: f64 = 1e-3;
 const MAX_EVALS: usize = 400_000;
 /// Half-width of the q3 (and full-torus q2) range: slightly more than pi, so that the float
 /// range covers a whole real turn.
-const TURN: f64 = 3.1416;
+const TURN: f64 = std::f64::consts::PI + 1e-4;
 
 /// Sound global constants of one robot (paper (14), (15), (35)) and what sampling found.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -154,7 +154,7 @@ pub fn inverse3_preconditioned(a: &Mat3<Interval>) -> Mat3<Interval> {
         for j in 0..3 {
             let ca = ci[i][0] * a[0][j] + ci[i][1] * a[1][j] + ci[i][2] * a[2][j];
             e[i][j] = Interval::point(if i == j { 1.0 } else { 0.0 }) - ca;
-            row = row + e[i][j].mag();
+            row += e[i][j].mag();
         }
         rho = Interval::point(rho.hi().max(row.hi()));
     }
@@ -432,7 +432,8 @@ impl WorkspaceConstants {
     /// The constants of `arm` with the default tolerance, computed on first use and cached
     /// for the life of the process (keyed by every parameter of the robot).
     pub fn cached(arm: &Planar3) -> Arc<WorkspaceConstants> {
-        static CACHE: OnceLock<Mutex<Vec<(Planar3, Arc<WorkspaceConstants>)>>> = OnceLock::new();
+        type Cache = Mutex<Vec<(Planar3, Arc<WorkspaceConstants>)>>;
+        static CACHE: OnceLock<Cache> = OnceLock::new();
         let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
         let mut guard = cache.lock().unwrap_or_else(|p| p.into_inner());
         if let Some((_, c)) = guard.iter().find(|(a, _)| a == arm) {

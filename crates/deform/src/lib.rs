@@ -20,6 +20,10 @@
 //! the paper's scalar is always computed alongside.
 
 #![warn(missing_docs)]
+// Index loops mirror the subscripts of the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+// `!(a <= b)` is deliberate: it is true for NaN, so a NaN never passes a check.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod check;
 pub mod closed;

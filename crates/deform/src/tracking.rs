@@ -189,7 +189,13 @@ impl ErrorGains {
 /// Sound tracking bounds for a per-joint bound `w` on |M^-1 tau_d|: (|e|, |edot|, |u|).
 #[inline]
 pub fn tracking_bounds(eg: &ErrorGains, w: &[f64; 3]) -> ([f64; 3], [f64; 3], [f64; 3]) {
-    let up = |a: f64, b: f64| (a * b) * (1.0 + 1e-15) + f64::MIN_POSITIVE;
+    let up = |a: f64, b: f64| {
+        if b == 0.0 {
+            0.0
+        } else {
+            (robot::Interval::point(a) * b).hi()
+        }
+    };
     (
         std::array::from_fn(|i| up(eg.e[i], w[i])),
         std::array::from_fn(|i| up(eg.edot[i], w[i])),

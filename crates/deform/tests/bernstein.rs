@@ -1,5 +1,6 @@
 //! The task-space bounds of (20) (with SPEC §5's 1/Delta factors) and the exact ones against
 //! dense sampling of the deformed trajectory, and their monotonicity in K.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 mod common;
 use common::*;
 use deform::{Checker, Goal, Report, Settings, StoredTrajectory};

@@ -1,5 +1,6 @@
 //! The global constants of the workspace analysis against 10^5 random configurations: no
 //! sampled point beats any of them (and how close the best samples come).
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 mod common;
 use common::*;
 use deform::WorkspaceConstants;

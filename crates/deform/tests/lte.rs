@@ -1,6 +1,7 @@
 //! The LTE closed form (translation + Bernstein cubic) against a discrete Laplacian Trajectory
 //! Editing solve (Nierhoff-style: uniform Laplacian on n samples, hard positional and
 //! finite-difference velocity constraints at both ends, KKT system), converging as n grows.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 mod common;
 use common::*;
 use deform::{Deformed, Goal, retarget};

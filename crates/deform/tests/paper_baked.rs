@@ -1,6 +1,7 @@
 //! `paper-deform` on the real `paper` trajectory solved by the collocation crate (SPEC §3),
 //! with per-joint margins. Ignored by default (the SQP solve takes seconds); run with
 //! `cargo test --release -p deform --test paper_baked -- --ignored --nocapture`.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 mod common;
 use common::*;
 use deform::{Checker, Settings, StoredTrajectory, summarize_intervals};

@@ -1,6 +1,7 @@
 //! The central test: the sound per-joint torque bound against the closed-loop simulator
 //! (computed torque + PD, RK4, the standard disturbance set). On every interval of the
 //! superimposed grid the simulated max |tau_i| must stay below tau_i,bound: zero violations.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 mod common;
 use common::*;
 use deform::{Checker, Report, Settings};

@@ -1,5 +1,6 @@
 //! The tracking-error gains against independent truth: the simulator's impulse responses
 //! (sim::ErrorDynamics) integrated numerically, and a worst-case input that attains them.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 use deform::{ErrorGains, Gains, impulse_l1};
 use sim::ErrorDynamics;
 

@@ -1,6 +1,6 @@
 //! Shared fixtures: the shipped robot, a synthetic stored trajectory, SPEC's goals, and a
 //! joint-space reference for the simulator.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
 use deform::{Deformed, Goal, JointSampler, StoredTrajectory, summarize_intervals};
 use library::Trajectory;
