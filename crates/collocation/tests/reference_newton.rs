@@ -1,7 +1,9 @@
 //! A dense, equality-only Newton-KKT method with inertia correction (the textbook IPOPT-style
-//! step, l1 merit, second-order correction): a diagnosis of the NLP independent of the sqp
-//! crate. Ignored: it is slow (dense eigen-decompositions) and only valid while the torque
-//! bounds and q2 rows stay inactive, which it checks.
+//! step) and either an l1-merit Armijo search with second-order correction or a simplified
+//! IPOPT filter: a diagnosis of the NLP independent of the sqp crate, and the source of the
+//! reference objectives in `solve.rs`. Ignored: it is slow (dense eigen-decompositions) and only
+//! valid while the torque bounds and q2 rows stay inactive, which it checks. `REF_GRIDS=5,20`
+//! picks the grids of `reference_filter_newton`.
 
 mod common;
 
@@ -199,7 +201,10 @@ fn reference_newton_without_coulomb_friction() {
 #[test]
 #[ignore = "dense eigen-decompositions: about a minute in release"]
 fn reference_filter_newton() {
-    for n in [20, 40, 80] {
+    let grids: Vec<usize> = std::env::var("REF_GRIDS").map_or(vec![20, 40, 80], |v| {
+        v.split(',').map(|x| x.parse().unwrap()).collect()
+    });
+    for n in grids {
         let nlp = common::nlp(OcpProblem::paper().with_intervals(n));
         let t = std::time::Instant::now();
         let (z, iters) = newton_kkt_mode(&nlp, &nlp.initial_guess(), n == 40, true);
