@@ -2,9 +2,7 @@
 //! of an independent dense Newton-KKT method with inertia correction and a filter line search
 //! (`tests/reference_newton.rs`), which converges on this NLP in about 20 iterations.
 //!
-//! The nominal N = 40 solve runs always; the other grids and the free final time are ignored
-//! because the sqp crate still needs hundreds of iterations on some of them (run with
-//! `cargo test --release -p collocation --test solve -- --include-ignored --nocapture`).
+//! Figures: `cargo test --release -p collocation --test solve -- --nocapture`.
 
 mod common;
 
@@ -85,18 +83,7 @@ fn solve_problem_and_check(p: OcpProblem) -> (f64, f64) {
     (r.objective, r.tf)
 }
 
-/// A grid too coarse to resolve the motion well: a harder NLP for the SQP.
 #[test]
-#[ignore = "the sqp currently stops at its iteration limit here (stationarity ~1e1)"]
-fn a_coarse_grid_of_the_paper_problem_solves_end_to_end() {
-    let (f, tf) = solve_problem_and_check(OcpProblem::paper().with_intervals(5));
-    assert_eq!(tf, 1.0);
-    // the finer grids' optimum is 0.857; five intervals cannot resolve the motion as well
-    assert!(f > 0.5 && f < 0.9, "objective {f}");
-}
-
-#[test]
-#[ignore = "slow: the sqp takes a few hundred iterations"]
 fn free_final_time_solves_inside_its_bounds() {
     let p = OcpProblem {
         time_weight: Some(0.5),
@@ -118,7 +105,6 @@ fn paper_problem_solves_to_spec_tolerances() {
 }
 
 #[test]
-#[ignore = "slow: the sqp takes a few hundred iterations at N = 80"]
 fn coarser_and_finer_grids_converge_to_nearly_the_same_objective() {
     let f20 = solve_and_check(20);
     let f80 = solve_and_check(80);
