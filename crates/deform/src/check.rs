@@ -34,12 +34,12 @@
 //! |tau_d,i| <= d_bar the commanded torque lies inside the reported bound on every interval.
 
 use crate::closed::{ClosedForm, Trig};
-use crate::constants::{Abs, WorkspaceConstants, inverse3};
+use crate::constants::WorkspaceConstants;
 use crate::error::DeformError;
 use crate::grid::{GridInterval, SuperimposedGrid};
 use crate::ik::task_box_ik;
 use crate::lte::{Deformed, Goal, retarget};
-use crate::poly::{CubicI, diff, max_mag};
+use crate::poly::{Ball, Coef, CubicB, diff, max_mag};
 use crate::stored::StoredTrajectory;
 use crate::tracking::{ErrorGains, Gains, paper_error_bounds, tracking_bounds};
 use robot::{Interval, Planar3, solve3};
@@ -357,10 +357,9 @@ pub struct Checker {
     /// Global sound |w_i|, |e_i|, |edot_i|, |u_i|.
     w_global: [f64; 3],
     e_global: ([f64; 3], [f64; 3], [f64; 3]),
-    /// Paper-style (max of (32) and L1) |e|, |edot| for the scalar bound.
-    e_paper: ([f64; 3], [f64; 3]),
     tracking: TrackingReport,
     closed: ClosedForm,
+    paper_terms: PaperTerms,
 }
 
 /// Per-angle spreads of an error box e: on theta_a (e1 + ... + ea) and on q2, q3, q2 + q3.
@@ -425,6 +424,28 @@ fn mul_up(a: f64, b: f64) -> f64 {
     }
 }
 
+/// An upper bound of the exact value of an f64 expression built from non-negative inputs with
+/// `+` and `*` only (at most ~60 operations): each rounds by a relative 2^-53 at most and no
+/// cancellation can occur, so a relative 1e-13 covers them all; the absolute 1e-300 covers
+/// underflow.
+#[inline]
+fn pos_up(v: f64) -> f64 {
+    v * (1.0 + 1e-13) + 1e-300
+}
+
+/// The paper-style tracking terms of (34), fixed per checker.
+#[derive(Debug, Clone, Copy)]
+struct PaperTerms {
+    /// Per joint max((32), L1) bound on |edot_i|.
+    ed: [f64; 3],
+    /// max_i |edot_i|.
+    ed_max: f64,
+    /// max_i (kv_i |edot_i| + kp_i |e_i|): the paper's |u|.
+    u_max: f64,
+    /// sqrt(m) rounded up.
+    sqrt_m: f64,
+}
+
 /// Sound upper bound of a non-negative expression evaluated on intervals.
 #[inline]
 fn up(v: Interval) -> f64 {
@@ -466,6 +487,15 @@ impl Checker {
             eddot_paper: edd_p,
         };
         let closed = ClosedForm::new(arm);
+        let (e_pp, ed_pp) = e_paper;
+        let paper_terms = PaperTerms {
+            ed: ed_pp,
+            ed_max: ed_pp.iter().fold(0.0f64, |m, v| m.max(*v)),
+            u_max: (0..3).fold(0.0f64, |m, i| {
+                m.max(pos_up(g.kv[i] * ed_pp[i] + g.kp[i] * e_pp[i]))
+            }),
+            sqrt_m: 3f64.sqrt().next_up(),
+        };
         Ok(Self {
             arm: arm.clone(),
             constants,
@@ -473,9 +503,9 @@ impl Checker {
             error_gains,
             w_global,
             e_global,
-            e_paper,
             tracking,
             closed,
+            paper_terms,
         })
     }
 
@@ -532,7 +562,7 @@ impl Checker {
         report.tracking = self.tracking;
         report.decided_by = self.settings.bound_kind;
         report.evaluations = 0;
-        let rp = d.r_powers();
+        let rp = d.r_powers::<Ball>();
         let mut w_running = [0.0f64; 3];
         for g in SuperimposedGrid::new(d, self.settings.segments) {
             let ir = self.interval(d, &g, &rp, &mut w_running);
@@ -547,56 +577,64 @@ impl Checker {
         &self,
         d: &Deformed<'_>,
         g: &GridInterval,
-        rp: &[Interval; 4],
+        rp: &[Ball; 4],
         w_running: &mut [f64; 3],
     ) -> IntervalReport {
-        let len = diff(g.t0, g.t1);
+        let len: Ball = diff(g.t0, g.t1);
         let (xs, dl) = d.parts_about(g.piece, g.t0, rp);
-        let x: [CubicI; 3] = std::array::from_fn(|c| xs[c].add(&dl[c]));
+        let x: [CubicB; 3] = std::array::from_fn(|c| xs[c].add(&dl[c]));
         let sum = &d.stored.summaries[g.piece];
-        let (r, r2) = (rp[1], rp[2]);
+        let (r, r2) = (d.r, d.r * d.r);
         let xd_paper: [f64; 3] =
-            std::array::from_fn(|c| up(r * sum.xd_sup[c] + max_mag(&dl[c].velocity_bernstein(len))));
-        let xdd_paper: [f64; 3] =
-            std::array::from_fn(|c| up(r2 * sum.xdd_sup[c] + max_mag(&dl[c].acceleration_bernstein(len))));
-        let xd_exact = std::array::from_fn(|c| x[c].velocity_range(len).mag());
-        let xdd_exact = std::array::from_fn(|c| x[c].acceleration_range(len).mag());
-
-        // (21) and (34) with the global constants
-        let k = &self.constants;
-        let vx = Interval::point(xd_paper.iter().fold(0.0f64, |m, v| m.max(*v)));
-        let ax = Interval::point(xdd_paper.iter().fold(0.0f64, |m, v| m.max(*v)));
-        let s_max = Interval::point(k.s_max);
-        let qd_p = s_max * vx;
-        let j_max = qd_p * k.jdot_rate;
-        let qdd_p = s_max * (ax + j_max * qd_p);
-        let gains = &self.settings.gains;
-        let (e_p, ed_p) = self.e_paper;
-        let ed_max = ed_p.iter().fold(0.0f64, |m, v| m.max(*v));
-        let u_p = (0..3).fold(0.0f64, |m, i| {
-            m.max(up(
-                Interval::point(gains.kv[i]) * ed_p[i] + Interval::point(gains.kp[i]) * e_p[i]
-            ))
+            std::array::from_fn(|c| pos_up(r * sum.xd_sup[c] + max_mag(&dl[c].velocity_bernstein(len))));
+        let xdd_paper: [f64; 3] = std::array::from_fn(|c| {
+            pos_up(r2 * sum.xdd_sup[c] + max_mag(&dl[c].acceleration_bernstein(len)))
         });
-        let v_all = qd_p + ed_max;
-        let sqrt_m = Interval::point(3.0).sqrt();
-        let tau_paper = up(Interval::point(k.m_bar) * qdd_p
-            + Interval::point(k.m_bar) * u_p
-            + Interval::point(k.c_bar) * 3.0 * v_all.sqr()
-            + k.g_bar
-            + Interval::point(k.v_b) * sqrt_m * v_all
-            + k.k_b);
+        let xd_range: [Interval; 3] = std::array::from_fn(|c| x[c].velocity_range(len));
+        let xdd_range: [Interval; 3] = std::array::from_fn(|c| x[c].acceleration_range(len));
+        let xd_exact = xd_range.map(|v| v.mag());
+        let xdd_exact = xdd_range.map(|v| v.mag());
+
+        // (21) and (34) with the global constants: sums and products of non-negative upper
+        // bounds, so plain f64 with one relative inflation at the end is an upper bound
+        let k = &self.constants;
+        let vx = xd_paper.iter().fold(0.0f64, |m, v| m.max(*v));
+        let ax = xdd_paper.iter().fold(0.0f64, |m, v| m.max(*v));
+        let qd_p = pos_up(k.s_max * vx);
+        let j_max = pos_up(qd_p * k.jdot_rate);
+        let qdd_p = pos_up(k.s_max * (ax + j_max * qd_p));
+        let v_all = qd_p + self.paper_terms.ed_max;
+        let pt = &self.paper_terms;
+        let tau_paper = pos_up(
+            k.m_bar * qdd_p
+                + k.m_bar * pt.u_max
+                + k.c_bar * 3.0 * v_all * v_all
+                + k.g_bar
+                + k.v_b * pt.sqrt_m * v_all
+                + k.k_b,
+        );
         let tau_paper_joint = std::array::from_fn(|i| {
-            up(Interval::point(k.m_bar_row[i]) * (qdd_p + u_p)
-                + Interval::point(k.c_bar_row[i]) * sqrt_m * v_all.sqr()
-                + k.g_bar_row[i]
-                + (qd_p + ed_p[i]) * self.arm.viscous[i]
-                + self.arm.coulomb[i])
+            pos_up(
+                k.m_bar_row[i] * (qdd_p + pt.u_max)
+                    + k.c_bar_row[i] * pt.sqrt_m * v_all * v_all
+                    + k.g_bar_row[i]
+                    + (qd_p + pt.ed[i]) * self.arm.viscous[i]
+                    + self.arm.coulomb[i],
+            )
         });
 
         // the sound per-joint bound, with the kinematic check
         let mut acc = Acc::new();
-        self.sound(&x, len, g.t0, g.t1, 0, w_running, &mut acc);
+        self.sound(
+            &x,
+            len,
+            g.t0,
+            g.t1,
+            0,
+            Some((xd_range, xdd_range)),
+            w_running,
+            &mut acc,
+        );
         let tau_max = limits(&self.arm);
         let kinematic_ok = acc.kin_fail.is_none();
         let tau_sound = if kinematic_ok { acc.tau } else { [f64::INFINITY; 3] };
@@ -610,8 +648,8 @@ impl Checker {
             xdd_paper,
             xd_exact,
             xdd_exact,
-            qd_paper: up(qd_p),
-            qdd_paper: up(qdd_p),
+            qd_paper: qd_p,
+            qdd_paper: qdd_p,
             qd_local: acc.qd,
             qdd_local: acc.qdd,
             q2_range: [q2.lo(), q2.hi()],
@@ -635,11 +673,12 @@ impl Checker {
     #[allow(clippy::too_many_arguments)]
     fn sound(
         &self,
-        x: &[CubicI; 3],
-        len: Interval,
+        x: &[CubicB; 3],
+        len: Ball,
         ta: f64,
         tb: f64,
         depth: u32,
+        ranges: Option<([Interval; 3], [Interval; 3])>,
         w_running: &mut [f64; 3],
         acc: &mut Acc,
     ) {
@@ -647,79 +686,71 @@ impl Checker {
         let split = |me: &Self, w: &mut [f64; 3], acc: &mut Acc| {
             let half = len * 0.5;
             let tm = 0.5 * (ta + tb);
-            me.sound(x, half, ta, tm, depth + 1, w, acc);
-            let x2: [CubicI; 3] = std::array::from_fn(|c| x[c].shifted(half));
-            me.sound(&x2, half, tm, tb, depth + 1, w, acc);
+            me.sound(x, half, ta, tm, depth + 1, None, w, acc);
+            let x2: [CubicB; 3] = std::array::from_fn(|c| x[c].shifted(half));
+            me.sound(&x2, half, tm, tb, depth + 1, None, w, acc);
         };
         let xbox: [Interval; 3] = std::array::from_fn(|c| x[c].bernstein_hull(len));
-        let q = match task_box_ik(&self.arm, &xbox, true) {
-            Ok(q) => q,
+        let ik = match s.evaluator {
+            Evaluator::Closed => self
+                .closed
+                .ik_trig(&xbox, self.arm.q2_min, self.arm.q2_max)
+                .map(|(q, tr)| (q, Some(tr))),
+            Evaluator::Robot => task_box_ik(&self.arm, &xbox, true).map(|q| (q, None)),
+        };
+        let (q, trig) = match ik {
+            Ok(v) => v,
             Err(_) if depth < s.kinematic_depth => return split(self, w_running, acc),
             Err(_) => {
-                let mid = len.mid() * 0.5;
-                let xm: [f64; 3] = std::array::from_fn(|c| {
-                    let p = x[c].0.map(|v| v.mid());
-                    p[0] + mid * (p[1] + mid * (p[2] + mid * p[3]))
-                });
+                let mid = len.centre() * 0.5;
+                let xm: [f64; 3] = std::array::from_fn(|c| x[c].eval_centre(mid)[0]);
                 let certain = self.arm.inverse_kinematics(&xm).is_err();
                 acc.kin_fail = Some(acc.kin_fail.unwrap_or(false) || certain);
                 return;
             }
         };
-        let xd: [Interval; 3] = std::array::from_fn(|c| x[c].velocity_range(len));
-        let xdd: [Interval; 3] = std::array::from_fn(|c| x[c].acceleration_range(len));
+        let (xd, xdd) = match ranges {
+            Some(r) => r,
+            None => (
+                std::array::from_fn(|c| x[c].velocity_range(len)),
+                std::array::from_fn(|c| x[c].acceleration_range(len)),
+            ),
+        };
         let (e0, _, _) = self.e_global;
-        let (qd, qdd, w_here, w, tau) = match s.evaluator {
-            Evaluator::Closed => {
-                // theta3 = phi and q2 + q3 = phi - q1 hold exactly; the task box of phi is
-                // tighter than the sums of IK's joint boxes
-                let th = [q[0], q[0] + q[1], xbox[2]];
-                let rel = [q[1], q[2], xbox[2] - q[0]];
-                let tr = Trig::from_angles(&th, &rel);
+        let (w_here, w) = if s.local_constants {
+            let rows = self
+                .constants
+                .m_inv_rows_over(q[1] + sym(e0[1]), q[2] + sym(e0[2]));
+            let wl: [f64; 3] = std::array::from_fn(|i| mul_up(s.d_bar, rows[i]).min(self.w_global[i]));
+            (wl, vmax(*w_running, wl))
+        } else {
+            (self.w_global, self.w_global)
+        };
+        let (eb, edb, ub) = tracking_bounds(&self.error_gains, &w);
+        let (qd, qdd, tau) = match trig {
+            Some(tr) => {
                 let cf = &self.closed;
-                let qd = cf.inverse_jacobian(&tr, &xd);
+                let ji = cf.inverse_jacobian_factors(&tr);
+                let qd = ji.apply(&xd);
+                // absolute rates: theta3' = phi' exactly
                 let om = [qd[0], qd[0] + qd[1], xd[2]];
                 let jd = cf.jdot_qdot(&tr, &om);
-                let rhs: [Interval; 3] = std::array::from_fn(|i| xdd[i] - jd[i]);
-                let qdd = cf.inverse_jacobian(&tr, &rhs);
-                let (w_here, w) = if s.local_constants {
-                    let rows = self
-                        .constants
-                        .m_inv_rows_over(q[1] + sym(e0[1]), q[2] + sym(e0[2]));
-                    let wl: [f64; 3] =
-                        std::array::from_fn(|i| mul_up(s.d_bar, rows[i]).min(self.w_global[i]));
-                    (wl, vmax(*w_running, wl))
-                } else {
-                    (self.w_global, self.w_global)
-                };
-                let (eb, edb, ub) = tracking_bounds(&self.error_gains, &w);
+                let qdd = ji.apply(&std::array::from_fn(|i| xdd[i] - jd[i]));
                 let (da, dr) = angle_spread(&eb);
                 let qda: [Interval; 3] = std::array::from_fn(|i| qd[i] + sym(edb[i]));
                 let qdda: [Interval; 3] = std::array::from_fn(|i| qdd[i] + sym(ub[i]));
-                let tau = cf.inverse_dynamics(&tr.widened(&da, &dr), &qda, &qdda);
-                (qd, qdd, w_here, (w, eb, edb, ub), tau)
+                (qd, qdd, cf.inverse_dynamics(&tr.widened(&da, &dr), &qda, &qdda))
             }
-            Evaluator::Robot => {
+            None => {
                 let jac = self.arm.jacobian(&q);
                 let qd = solve3(&jac, &xd);
                 let qdd = self.arm.inverse_acceleration(&q, &qd, &xdd);
-                let (w_here, w) = if s.local_constants {
-                    let qa = [Interval::point(0.0), q[1] + sym(e0[1]), q[2] + sym(e0[2])];
-                    let minv = inverse3(&self.arm.mass_matrix(&qa));
-                    let wl = self.local_w(&minv);
-                    (wl, vmax(*w_running, wl))
-                } else {
-                    (self.w_global, self.w_global)
-                };
-                let (eb, edb, ub) = tracking_bounds(&self.error_gains, &w);
                 let qa: [Interval; 3] = std::array::from_fn(|i| q[i] + sym(eb[i]));
                 let qda: [Interval; 3] = std::array::from_fn(|i| qd[i] + sym(edb[i]));
                 let qdda: [Interval; 3] = std::array::from_fn(|i| qdd[i] + sym(ub[i]));
-                let tau = self.arm.inverse_dynamics(&qa, &qda, &qdda);
-                (qd, qdd, w_here, (w, eb, edb, ub), tau)
+                (qd, qdd, self.arm.inverse_dynamics(&qa, &qda, &qdda))
             }
         };
-        let (_, eb, edb, ub) = w;
         acc.evals += 1;
         let tau_max = limits(&self.arm);
         if depth < s.split_depth {
@@ -729,7 +760,7 @@ impl Checker {
             let tol = |i: usize| s.split_tolerance * tau_max[i];
             let wide = (0..3).any(|i| !tau[i].is_bounded() || tau[i].width() > tol(i));
             if wide {
-                let p = self.nominal_torque(x, len.mid() * 0.5);
+                let p = self.nominal_torque(x, len.centre() * 0.5);
                 let loose = (0..3).any(|i| !tau[i].is_bounded() || !(tau[i].mag() - p[i].abs() <= tol(i)));
                 if loose {
                     return split(self, w_running, acc);
@@ -752,8 +783,8 @@ impl Checker {
     /// The commanded torque without disturbance (e = 0, u = 0) at offset `s` of the cubics
     /// `x` (f64, midpoints of their coefficients): a point of the torque's range, used only to
     /// decide where to split. NaN where IK fails.
-    fn nominal_torque(&self, x: &[CubicI; 3], s: f64) -> [f64; 3] {
-        let e: [[f64; 3]; 3] = std::array::from_fn(|c| crate::poly::Cubic(x[c].0.map(|v| v.mid())).eval(s));
+    fn nominal_torque(&self, x: &[CubicB; 3], s: f64) -> [f64; 3] {
+        let e: [[f64; 3]; 3] = std::array::from_fn(|c| x[c].eval_centre(s));
         let pos = [e[0][0], e[1][0], e[2][0]];
         let Ok(q) = self.arm.inverse_kinematics_branch(&pos) else {
             return [f64::NAN; 3];
@@ -765,15 +796,6 @@ impl Checker {
         let jd = cf.jdot_qdot(&tr, &om);
         let qdd = cf.inverse_jacobian(&tr, &std::array::from_fn(|i| e[i][2] - jd[i]));
         cf.inverse_dynamics(&tr, &qd, &qdd)
-    }
-
-    /// d_bar times the row sums of |M^-1|, capped by the global bound.
-    #[inline]
-    fn local_w(&self, minv: &robot::Mat3<Interval>) -> [f64; 3] {
-        std::array::from_fn(|i| {
-            let r = minv[i][0].abs_s() + minv[i][1].abs_s() + minv[i][2].abs_s();
-            mul_up(self.settings.d_bar, up(r)).min(self.w_global[i])
-        })
     }
 
     /// Verdicts and binding intervals of both bound kinds.

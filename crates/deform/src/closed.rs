@@ -331,6 +331,113 @@ impl ClosedForm {
     }
 }
 
+/// J^-1 over a box with its shared factors computed once: the wrist terms l3 sin theta3,
+/// l3 cos theta3, the two-link rows and the reciprocals of l1 sin q2 and l1 l2 sin q2.
+#[derive(Debug, Clone, Copy)]
+pub struct InverseJacobian<T> {
+    l3s3: T,
+    l3c3: T,
+    c2: T,
+    s2: T,
+    cx: T,
+    sx: T,
+    inv_a: T,
+    inv_b: T,
+}
+
+impl<T: ClosedScalar> InverseJacobian<T> {
+    /// J^-1 v (see [`ClosedForm::inverse_jacobian`]).
+    #[inline]
+    pub fn apply(&self, v: &[T; 3]) -> [T; 3] {
+        let vwx = v[0] + self.l3s3 * v[2];
+        let vwy = v[1] - self.l3c3 * v[2];
+        let qd1 = (self.c2 * vwx + self.s2 * vwy) * self.inv_a;
+        let qd2 = -((self.cx * vwx + self.sx * vwy) * self.inv_b);
+        [qd1, qd2, v[2] - qd1 - qd2]
+    }
+}
+
+impl ClosedForm {
+    /// The shared factors of J^-1 at the box `tr`.
+    #[inline]
+    pub fn inverse_jacobian_factors<T: ClosedScalar>(&self, tr: &Trig<T>) -> InverseJacobian<T> {
+        let [l1, l2, l3] = self.l.map(T::of);
+        let sq2 = tr.s_rel[0];
+        InverseJacobian {
+            l3s3: l3 * tr.s_abs[2],
+            l3c3: l3 * tr.c_abs[2],
+            c2: tr.c_abs[1],
+            s2: tr.s_abs[1],
+            cx: l1 * tr.c_abs[0] + l2 * tr.c_abs[1],
+            sx: l1 * tr.s_abs[0] + l2 * tr.s_abs[1],
+            inv_a: T::cst(1.0) / (l1 * sq2),
+            inv_b: T::cst(1.0) / (l1 * l2 * sq2),
+        }
+    }
+
+    /// Interval inverse kinematics of the task box `x` on the elbow branch, returning the q box
+    /// and the trigonometric enclosures the rest of the evaluation needs, sharing every
+    /// transcendental function with the IK itself: cos phi and sin phi (theta3 = phi), cos q2
+    /// as the arccos argument c2 itself and sin q2 = sqrt(1 - c2^2) (q2 in [0, pi]), then
+    /// theta1 = q1, theta2 = q1 + q2, q3 = phi - theta2 and q2 + q3 = phi - q1.
+    ///
+    /// The formula is robot's `inverse_kinematics_branch` (wrist point, law of cosines, two
+    /// arc tangents) with its constants l1^2 + l2^2 and 2 l1 l2 enclosed as intervals. When the
+    /// wrist box touches the branch cut of atan2 the wrist angle is taken as
+    /// atan2(-wy, -wx) + pi (the same angle modulo 2 pi, continuous there; all uses are
+    /// 2 pi-periodic). Fails like the robot's IK: `Unreachable` if c2 may leave [-1, 1],
+    /// `OutsideWorkspace` if q2 may leave [q2_min, q2_max].
+    pub fn ik_trig(
+        &self,
+        x: &[Interval; 3],
+        q2_min: f64,
+        q2_max: f64,
+    ) -> Result<([Interval; 3], Trig<Interval>), robot::IkError> {
+        let [l1, l2, l3] = self.l;
+        let phi = x[2];
+        let (cphi, sphi) = (phi.cos(), phi.sin());
+        let wx = x[0] - cphi * l3;
+        let wy = x[1] - sphi * l3;
+        let r2 = wx.sqr() + wy.sqr();
+        let c2 = (r2 - (l1.sqr() + l2.sqr())) / (l1 * l2 * 2.0);
+        if !(c2.lo() >= -1.0 && c2.hi() <= 1.0) {
+            let d = |v: f64| v.max(0.0).sqrt();
+            return Err(robot::IkError::Unreachable {
+                wrist_distance: if c2.hi() > 1.0 { d(r2.hi()) } else { d(r2.lo()) },
+                min_reach: (l1 - l2).mag(),
+                max_reach: (l1 + l2).hi(),
+            });
+        }
+        let q2 = c2.acos();
+        if !(q2.lo() >= q2_min && q2.hi() <= q2_max) {
+            let v = if q2.lo() < q2_min { q2.lo() } else { q2.hi() };
+            return Err(robot::IkError::OutsideWorkspace {
+                q2: v,
+                q2_min,
+                q2_max,
+            });
+        }
+        let s2 = (Interval::point(1.0) - c2.sqr()).sqrt();
+        let k1 = c2 * l2 + l1;
+        let k2 = s2 * l2;
+        let mut wa = wy.atan2(wx);
+        if wa.width() > std::f64::consts::PI {
+            wa = (-wy).atan2(-wx) + std::f64::consts::PI;
+        }
+        let q1 = wa - k2.atan2(k1);
+        let th2 = q1 + q2;
+        let q3 = phi - th2;
+        let q23 = phi - q1;
+        let tr = Trig {
+            c_abs: [q1.cos(), th2.cos(), cphi],
+            s_abs: [q1.sin(), th2.sin(), sphi],
+            c_rel: [c2, q3.cos(), q23.cos()],
+            s_rel: [s2, q3.sin(), q23.sin()],
+        };
+        Ok(([q1, q2, q3], tr))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -398,6 +505,36 @@ mod tests {
             for i in 0..3 {
                 prop_assert!(tau[i].contains(want[i]), "joint {i}: {} not in {:?}", want[i], tau[i]);
             }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(3000))]
+
+        /// The lean interval IK encloses the robot's point IK (up to 2 pi in q1 and q3) and its
+        /// trigonometric enclosures contain the point values, over boxes anywhere in the reach.
+        #[test]
+        fn ik_trig_encloses_point_ik(q in prop::array::uniform3(-3.2..3.2f64), w in prop::array::uniform3(0.0..0.02f64), f in prop::array::uniform3(0.0..=1.0f64)) {
+            let arm = crate::test_arm();
+            let cf = ClosedForm::new(&arm);
+            let x0 = arm.forward_kinematics(&[q[0], q[1].abs().clamp(0.2, 2.9), q[2]]);
+            let xb: [Interval; 3] = std::array::from_fn(|c| Interval::new(x0[c] - w[c], x0[c] + w[c]));
+            let xp: [f64; 3] = std::array::from_fn(|c| x0[c] - w[c] + 2.0 * w[c] * f[c]);
+            let Ok((qb, tr)) = cf.ik_trig(&xb, arm.q2_min, arm.q2_max) else { return Ok(()); };
+            let qp = arm.inverse_kinematics(&xp).expect("a box inside the workspace holds reachable points");
+            let near = |iv: Interval, v: f64| {
+                let n = ((iv.mid() - v) / std::f64::consts::TAU).round();
+                iv.contains(v + n * std::f64::consts::TAU)
+            };
+            prop_assert!(near(qb[0], qp[0]) && qb[1].contains(qp[1]) && near(qb[2], qp[2]), "{qp:?} not in {qb:?}");
+            let tp = Trig::from_q(&qp);
+            for a in 0..3 {
+                prop_assert!(tr.c_abs[a].contains(tp.c_abs[a]) && tr.s_abs[a].contains(tp.s_abs[a]), "abs {a}");
+                prop_assert!(tr.c_rel[a].contains(tp.c_rel[a]) && tr.s_rel[a].contains(tp.s_rel[a]), "rel {a}");
+            }
+            // and the robot's interval IK agrees on the box (the same formula)
+            let qr = crate::task_box_ik(&arm, &xb, true).unwrap();
+            prop_assert!(qb[1].intersect(qr[1]).is_some());
         }
     }
 

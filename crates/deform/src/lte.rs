@@ -21,10 +21,10 @@
 //! rounding) and every bound of the checker encloses it soundly.
 
 use crate::error::{Boundary, DeformError};
-use crate::poly::{Cubic, CubicI};
+use crate::poly::{Coef, Cubic, CubicT};
 use crate::stored::StoredTrajectory;
 use library::BoundaryState;
-use robot::{Interval, Planar3};
+use robot::Planar3;
 
 /// New boundary conditions of a query (the paper's x_i, x_f, xdot_i, xdot_f and t_h, Fig. 2).
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -244,25 +244,30 @@ impl<'a> Deformed<'a> {
         )
     }
 
-    /// Powers 1, r, r^2, r^3 as intervals.
+    /// Powers 1, r, r^2, r^3 as enclosures.
     #[inline]
-    pub(crate) fn r_powers(&self) -> [Interval; 4] {
-        let r = Interval::point(self.r);
-        [Interval::point(1.0), r, r.sqr(), r.sqr() * r]
+    pub(crate) fn r_powers<T: Coef>(&self) -> [T; 4] {
+        let r = T::exact(self.r);
+        [T::exact(1.0), r, r.square(), r.square() * r]
     }
 
-    /// The scaled stored part and the deviation on [t0, ...] inside piece j, each as interval
+    /// The scaled stored part and the deviation on [t0, ...] inside piece j, each as enclosure
     /// cubics in Taylor form about t0 (seconds of the deformed time). Their sum is x_d.
     #[inline]
-    pub(crate) fn parts_about(&self, j: usize, t0: f64, rp: &[Interval; 4]) -> ([CubicI; 3], [CubicI; 3]) {
-        let sigma0 = Interval::point(self.r) * (Interval::point(t0) - Interval::point(self.node_time(j)));
-        let t0i = Interval::point(t0);
+    pub(crate) fn parts_about<T: Coef>(
+        &self,
+        j: usize,
+        t0: f64,
+        rp: &[T; 4],
+    ) -> ([CubicT<T>; 3], [CubicT<T>; 3]) {
+        let sigma0 = T::exact(self.r) * (T::exact(t0) - T::exact(self.node_time(j)));
+        let t0i = T::exact(t0);
         let stored = std::array::from_fn(|c| {
-            CubicI::from_cubic(&self.stored.pieces[j][c])
+            CubicT::from_cubic(&self.stored.pieces[j][c])
                 .shifted(sigma0)
                 .time_scaled(rp)
         });
-        let delta = std::array::from_fn(|c| CubicI::from_cubic(&self.delta[c]).shifted(t0i));
+        let delta = std::array::from_fn(|c| CubicT::from_cubic(&self.delta[c]).shifted(t0i));
         (stored, delta)
     }
 }
