@@ -3,6 +3,7 @@
 use crate::convexify::Convexifier;
 use crate::nlp::Nlp;
 use crate::qp::{QpData, QpLayout, QpSolvers};
+use crate::soc::Projector;
 use crate::status::SqpError;
 
 /// Constraint rows with more Jacobian entries than this are never augmented (their
@@ -64,6 +65,16 @@ pub struct SqpCache {
     pub(crate) aug_row: Vec<bool>,
     /// Bounds in the augmented set: -1 lower, +1 upper, 0 none.
     pub(crate) aug_bound: Vec<i8>,
+    /// Watchdog reference point.
+    pub(crate) wd: WatchdogBuffers,
+    /// Projection for second-order corrections.
+    pub(crate) proj: Projector,
+    /// Rows in the projection set.
+    pub(crate) soc_set: Vec<bool>,
+    /// Variables pinned by the projection (active bounds, fixed).
+    pub(crate) soc_pinned: Vec<bool>,
+    /// Projection correction.
+    pub(crate) soc_corr: Vec<f64>,
     /// QP row of variable `i`'s lower / upper bound (`usize::MAX`: none).
     pub(crate) lower_row: Vec<usize>,
     /// See `lower_row`.
@@ -114,6 +125,7 @@ impl SqpCache {
         );
         let data = QpData::new(&layout);
         let convex = Convexifier::new(&layout);
+        let proj = Projector::new(&layout);
         let (nj, nh) = (jac_structure.len(), hess_structure.len());
         let np = layout.p_plain.nnz();
         let mut lower_row = vec![usize::MAX; n];
@@ -161,6 +173,19 @@ impl SqpCache {
             q_aug: vec![0.0; n],
             aug_row: vec![false; m],
             aug_bound: vec![0; n],
+            proj,
+            soc_set: vec![false; m],
+            soc_pinned: vec![false; n],
+            soc_corr: vec![0.0; n],
+            wd: WatchdogBuffers {
+                x: vec![0.0; n],
+                c: vec![0.0; m],
+                g: vec![0.0; n],
+                jac: vec![0.0; nj],
+                lambda_qp: vec![0.0; m],
+                nu_qp: vec![0.0; n],
+                d: vec![0.0; n],
+            },
             lower_row,
             upper_row,
         })
@@ -219,6 +244,17 @@ impl SqpCache {
         self.ub = ub;
         Ok(true)
     }
+}
+
+/// Saved state of the watchdog reference point.
+pub(crate) struct WatchdogBuffers {
+    pub x: Vec<f64>,
+    pub c: Vec<f64>,
+    pub g: Vec<f64>,
+    pub jac: Vec<f64>,
+    pub lambda_qp: Vec<f64>,
+    pub nu_qp: Vec<f64>,
+    pub d: Vec<f64>,
 }
 
 fn check_bounds(lb: &[f64], ub: &[f64]) -> Result<(), SqpError> {

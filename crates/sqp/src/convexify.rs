@@ -21,13 +21,18 @@
 //! `[H J^T; J -1/gamma]`).
 //!
 //! `(gamma, delta)` is the first pair of the sequence `(0, 0)`, `(gamma_0 10^k, 0)` for
-//! `k = 0..=gamma_steps`, then `(gamma_max, delta_j)` with `delta_j` growing geometrically
-//! (`delta_grow`) from `delta_init`, or from `max(delta_min, delta_last * delta_shrink)` when the
-//! previous iteration needed a shift (IPOPT's warm start), for which a sparse `LDL'`
-//! factorisation (QDLDL, AMD ordering fixed once, no pivot regularisation) of `P` has all pivots
-//! `> pd_pivot_tol * h_max`; `gamma_0 = gamma_factor * h_max`, `h_max = max(1, max |H_ij|)`.
+//! `k = 0..=gamma_steps` for which a sparse `LDL'` factorisation (QDLDL, AMD ordering fixed
+//! once, no pivot regularisation) of `P` has all pivots `> pd_pivot_tol * h_max`
+//! (`gamma_0 = gamma_factor * h_max`, `h_max = max(1, max |H_ij|)`). If none is, the reduced
+//! Hessian is (numerically) indefinite and `gamma = gamma_max`, `delta = 2 t`, where the
+//! threshold `t` (smallest passing shift) is bracketed within a factor 2: growing by
+//! `delta_grow` from `delta_init`, or from `max(delta_min, t_last * delta_shrink)` when the
+//! previous iteration needed a shift (IPOPT's warm start), then bisecting geometrically.
+//! Taking `2 t` rather than "just PD" mirrors the most negative curvature instead of lifting it
+//! barely above zero, which would make the step along it arbitrarily long. The engine may
+//! impose a floor on `delta` (line-search history, retries; see [`Convexifier::after_step`]).
 //! So the exact Hessian is used whenever the reduced Hessian is positive definite (fast local
-//! convergence), and a proximal shift `delta` only where it is not.
+//! convergence), and a proximal shift only where it is not.
 //!
 //! # Why
 //!
@@ -42,6 +47,9 @@ use crate::qp::QpLayout;
 use crate::settings::SqpSettings;
 use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
+
+/// Factor by which the shift floor decays after a full step.
+const MU_DECAY: f64 = 0.2;
 
 /// The shift pair chosen for one QP.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -58,6 +66,8 @@ pub(crate) struct Convexifier {
     work: Vec<f64>,
     /// Shift `delta` of the previous iteration (0 if none was needed).
     pub delta_last: f64,
+    /// Shift floor from the line search history (see [`Convexifier::after_step`]).
+    pub mu: f64,
     /// Number of factorisations performed.
     pub factorizations: usize,
 }
@@ -93,7 +103,34 @@ impl Convexifier {
             all_idx: (0..nnz).collect(),
             work: vec![0.0; nnz],
             delta_last: 0.0,
+            mu: 0.0,
             factorizations: 0,
+        }
+    }
+
+    /// Levenberg-Marquardt memory of the line search, a trust-region-like control of the shift
+    /// in nonconvex regions. After a step taken with shift `delta`:
+    ///
+    /// - accepted at `alpha < 1` (the model step was too long): the next shift is at least
+    ///   `delta * min(1/alpha, 10)`, or, if no shift was used, `kappa (1/alpha - 1)` (at most
+    ///   `1000 kappa`), where `kappa = d'Pd / |d|^2` is the model curvature along the step, the
+    ///   shift that shortens the model step to about `alpha |d|`;
+    /// - accepted at `alpha = 1`: the floor becomes `delta / 5`, so after a run of full steps
+    ///   the shift has vanished and the exact Hessian is used again (fast local convergence),
+    ///   but a shift that was needed is not dropped at once (which, on flat nonconvex
+    ///   problems, produces an over-long step, a rejection and a restart from a large shift).
+    pub fn after_step(&mut self, delta: f64, alpha: f64, kappa: f64, delta_min: f64) {
+        self.mu = if alpha < 1.0 {
+            if delta > 0.0 {
+                delta * (1.0 / alpha).min(10.0)
+            } else {
+                (kappa.max(delta_min) * (1.0 / alpha - 1.0)).min(1e3 * kappa.max(delta_min))
+            }
+        } else {
+            delta * MU_DECAY
+        };
+        if self.mu < delta_min {
+            self.mu = 0.0;
         }
     }
 
@@ -130,6 +167,7 @@ impl Convexifier {
         if base.iter().chain(aug).any(|v| !v.is_finite()) {
             return None;
         }
+        let delta_floor = delta_floor.max(self.mu);
         let hmax = base.iter().fold(1.0f64, |m, v| m.max(v.abs()));
         let tol = s.pd_pivot_tol * hmax;
         let gamma0 = s.gamma_factor * hmax;
@@ -157,23 +195,49 @@ impl Convexifier {
                 }
             }
         }
-        let mut delta = if self.delta_last == 0.0 {
+        // Shift phase: bracket the threshold t (smallest PD shift) within a factor 2, then use
+        // 2 t, so the most negative curvature is mirrored rather than barely lifted above zero
+        // (a shift just above t makes the step along that direction arbitrarily long).
+        let pd = |me: &mut Self, delta: f64| {
+            me.is_pd(
+                base,
+                aug,
+                diag_pos,
+                Shift {
+                    gamma: gamma_max,
+                    delta,
+                },
+                tol,
+            )
+        };
+        let mut hi = if self.delta_last == 0.0 {
             s.delta_init
         } else {
             (self.delta_last * s.delta_shrink).max(s.delta_min)
-        }
-        .max(delta_floor);
-        while delta <= s.delta_max {
-            let cand = Shift {
-                gamma: gamma_max,
-                delta,
-            };
-            if self.is_pd(base, aug, diag_pos, cand, tol) {
-                self.delta_last = delta;
-                return Some(cand);
+        };
+        let mut lo = 0.0;
+        while !pd(self, hi) {
+            lo = hi;
+            hi *= s.delta_grow;
+            if hi > s.delta_max {
+                return None;
             }
-            delta *= s.delta_grow;
         }
-        None
+        loop {
+            let mid = if lo > 0.0 { (lo * hi).sqrt() } else { 0.25 * hi };
+            if hi <= 2.0 * lo || mid < s.delta_min {
+                break;
+            }
+            if pd(self, mid) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        self.delta_last = hi;
+        Some(Shift {
+            gamma: gamma_max,
+            delta: (2.0 * hi).max(delta_floor).min(s.delta_max),
+        })
     }
 }

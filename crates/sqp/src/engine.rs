@@ -12,24 +12,40 @@
 //! inf) is rejected and `a` shrinks by `alpha_shrink_eval`; so is an accepted point whose
 //! derivatives cannot be evaluated.
 //!
-//! The penalty is monotone. After every QP,
-//! `rho <- max(rho, |lambda_QP|_inf (1 + margin_rel) + margin_abs, rho_NW)` with the
+//! The penalty is monotone except for a bounded number of resets. After every QP,
+//! `rho <- max(rho, rho_req)`, `rho_req = max(|lambda_QP|_inf (1 + margin_rel) + margin_abs, rho_NW)`
+//! with the
 //! Byrd-Nocedal-Wright bound `rho_NW = (g'd + max(d'(H + delta I)d, 0)/2) / ((1 - tau) (theta -
 //! theta_lin))`, `tau = 0.1`, which makes `D <= -tau rho (theta - theta_lin) < 0` even where
 //! `H + delta I` is convex only on the active null space. If `D` is still not negative (a
 //! feasible point with negative curvature along `d`), the shift `delta` is raised and the QP
-//! re-solved.
+//! re-solved. Early multipliers can be orders of magnitude larger than the final ones; a
+//! penalty stuck at such a spike makes the merit blind to the objective and forces tiny steps
+//! wherever the constraints are curved. So when `rho > 10 rho_req` (plain QP) it is reset to
+//! `2 rho_req`, at most `rho_resets` times per solve (after which it is monotone again, which
+//! keeps the usual convergence argument).
 //!
-//! If the full step is rejected, one second-order correction is tried: the same QP with the
-//! constraint offsets `c(x)` replaced by `c(x + d) - J d` (a `q`/`b`-only update of the
-//! Clarabel solver), accepted under the same Armijo test; this avoids the Maratos effect near
-//! the solution. A failed line search is retried once with a larger shift.
+//! If the full step is rejected, up to `max_soc` second-order corrections are tried (as in
+//! IPOPT): the same QP with the constraint offsets `c(x)` replaced by `c(x + p) - J p`, `p` the
+//! last (corrected) step (a `q`/`b`-only update of the Clarabel solver), each accepted under
+//! the same Armijo test, repeated while each correction still shrinks the violation. This
+//! avoids the Maratos effect near the solution and lets long steps follow curved constraint
+//! manifolds. A failed line search is retried once with a larger shift.
+//!
+//! Optionally (`watchdog`, off by default), a full step rejected even after its corrections
+//! is taken anyway; if the next step does not bring the merit (with the reference penalty)
+//! below that of the saved point, the solver returns there and backtracks along the saved step.
+//!
+//! The line search feeds back into the convexification: a step accepted only at `alpha < 1`
+//! raises a floor on the next shift, a full step lets it decay (see
+//! [`Convexifier::after_step`](crate::convexify::Convexifier::after_step)), which acts like a
+//! trust-region radius on flat nonconvex problems.
 
 use crate::cache::SqpCache;
 use crate::convexify::Shift;
 use crate::nlp::{EvalError, Nlp};
 use crate::qp::{QpForm, QpStatus};
-use crate::settings::{ElasticMode, SqpSettings};
+use crate::settings::{ElasticMode, SocMode, SqpSettings};
 use crate::status::{PhaseTimes, SolveStatus};
 use std::time::Instant;
 
@@ -40,8 +56,39 @@ pub(crate) struct Counters {
     pub qp_iterations: usize,
     pub elastic_iterations: usize,
     pub soc_accepted: usize,
+    pub watchdog_steps: usize,
+    pub watchdog_reverts: usize,
     pub eval_rejections: usize,
     pub function_evals: usize,
+}
+
+/// Outcome of a line search.
+enum Ls {
+    /// Step accepted; the trial buffers hold the point and its derivatives.
+    Accepted { alpha: f64, soc: bool },
+    /// The full step and its corrections failed the Armijo test, but the last evaluated point
+    /// (in the trial buffers, with derivatives) is usable as a watchdog step.
+    FullRejected { soc: bool },
+    /// No acceptable step down to `alpha_min`.
+    Failed,
+}
+
+/// Scalars of the watchdog reference point (its vectors live in the cache).
+#[derive(Debug, Clone, Copy, Default)]
+struct Watchdog {
+    active: bool,
+    /// Iterations left before the watchdog may be used again after a revert.
+    cooldown: usize,
+    f: f64,
+    /// Merit at the reference, with its penalty `rho`.
+    phi: f64,
+    rho: f64,
+    /// `g'd` of the reference step.
+    gd: f64,
+    /// `theta - theta_lin` of the reference step.
+    dtheta: f64,
+    theta: f64,
+    delta: f64,
 }
 
 /// What one accepted step looked like.
@@ -53,6 +100,7 @@ pub(crate) struct StepReport {
     pub qp_iterations: usize,
     pub elastic: bool,
     pub soc: bool,
+    pub relaxed: bool,
 }
 
 /// Optimality measures at the current iterate.
@@ -72,6 +120,10 @@ pub(crate) struct Engine<'a, N: Nlp + ?Sized> {
     pub rho: f64,
     pub delta: f64,
     pub gamma: f64,
+    rho_resets: usize,
+    wd: Watchdog,
+    /// Absolute part of the watchdog's violation cap.
+    theta_cap: f64,
     elastic_sticky: bool,
     pub counters: Counters,
     pub times: PhaseTimes,
@@ -79,6 +131,23 @@ pub(crate) struct Engine<'a, N: Nlp + ?Sized> {
 
 /// Fraction of the linearised violation reduction the penalty rule reserves for descent.
 const TAU: f64 = 0.1;
+
+/// A further second-order correction is tried only if the last one reduced the violation
+/// below this fraction of the previous one.
+const SOC_DECREASE: f64 = 0.99;
+
+/// A watchdog step may raise the violation to at most this multiple of the current one plus
+/// [`WATCHDOG_THETA_CAP`] times `max(1, theta(x0))`.
+const WATCHDOG_THETA_FACTOR: f64 = 10.0;
+
+/// See [`WATCHDOG_THETA_FACTOR`].
+const WATCHDOG_THETA_CAP: f64 = 1e-2;
+
+/// Iterations without watchdog after a failed episode.
+const WATCHDOG_COOLDOWN: usize = 2;
+
+/// The penalty is lowered (to twice the required value) once it exceeds this multiple of it.
+const RHO_RESET_RATIO: f64 = 10.0;
 
 fn all_finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
@@ -123,6 +192,7 @@ fn clamp_into(out: &mut [f64], x: &[f64], alpha: f64, d: &[f64], lb: &[f64], ub:
 impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
     pub fn new(nlp: &'a N, s: &'a SqpSettings, c: &'a mut SqpCache) -> Self {
         c.convex.delta_last = 0.0;
+        c.convex.mu = 0.0;
         Self {
             nlp,
             s,
@@ -130,6 +200,9 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
             rho: s.rho_init,
             delta: 0.0,
             gamma: 0.0,
+            rho_resets: 0,
+            wd: Watchdog::default(),
+            theta_cap: 0.0,
             elastic_sticky: false,
             counters: Counters::default(),
             times: PhaseTimes::default(),
@@ -157,6 +230,8 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
         let r = eval_fc(self.nlp, &c.x, &mut c.c);
         self.times.line_search += t.elapsed();
         c.f = r?;
+        self.theta_cap = WATCHDOG_THETA_CAP * self.theta(&self.c.c).max(1.0);
+        let c = &mut *self.c;
         let t = Instant::now();
         let r = eval_gj(self.nlp, &c.x, &mut c.g, &mut c.jac);
         self.times.derivatives += t.elapsed();
@@ -566,6 +641,7 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
             self.times.qp += t.elapsed();
 
             let form = self.solve_qp_with_recovery(&mut shift)?;
+            self.c.proj.valid = false;
             self.delta = shift.delta;
             self.gamma = shift.gamma;
             let mut theta_lin = self.extract(form);
@@ -603,13 +679,10 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
                 }
             }
 
-            // Penalty update (monotone): multiplier bound, then the descent bound.
+            // Penalty update: multiplier bound, then the descent bound (see module docs).
             let lam_max = inf_norm(&self.c.lambda_qp);
-            let required = lam_max * (1.0 + self.s.rho_margin_rel) + self.s.rho_margin_abs;
-            if self.rho < required {
-                self.rho = required;
-            }
-            if self.rho > self.s.rho_max && viol > self.s.tol_feas {
+            let mut required = lam_max * (1.0 + self.s.rho_margin_rel) + self.s.rho_margin_abs;
+            if required > self.s.rho_max && viol > self.s.tol_feas {
                 return Err(SolveStatus::LocallyInfeasible);
             }
             let gd: f64 = self.c.g.iter().zip(&self.c.d).map(|(g, d)| g * d).sum();
@@ -617,9 +690,20 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
             let num = gd + 0.5 * self.curvature(shift.delta).max(0.0);
             if dtheta > 0.0 && num > 0.0 {
                 let rho_nw = num / ((1.0 - TAU) * dtheta);
-                if rho_nw > self.rho && rho_nw <= self.s.rho_max {
-                    self.rho = rho_nw;
+                if rho_nw <= self.s.rho_max {
+                    required = required.max(rho_nw);
                 }
+            }
+            if self.rho < required {
+                self.rho = required;
+            } else if form == QpForm::Plain
+                && self.rho > RHO_RESET_RATIO * required
+                && self.rho_resets < self.s.rho_resets
+            {
+                // A spike of early multipliers must not make the merit blind to the
+                // objective for the rest of the solve.
+                self.rho = 2.0 * required;
+                self.rho_resets += 1;
             }
             let dd = gd - self.rho * dtheta;
             let tiny = inf_norm(&self.c.d) <= 1e-14 * (1.0 + inf_norm(&self.c.x));
@@ -629,48 +713,159 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
                 continue;
             }
 
+            let dd = dd.min(0.0);
             let t = Instant::now();
-            let ls = self.line_search(form, dd.min(0.0), theta0, shift.gamma);
+            let watching = self.wd.active;
+            let watch_allowed = !watching && self.s.watchdog && self.wd.cooldown == 0;
+            let ls = self.line_search(form, dd, theta0, shift.gamma, watch_allowed, 1.0);
             self.times.line_search += t.elapsed();
+            self.wd.cooldown = self.wd.cooldown.saturating_sub(1);
             match ls {
-                Some((alpha, soc)) => {
-                    let c = &mut *self.c;
-                    let step_norm = inf_norm(if soc { &c.d_soc } else { &c.d });
-                    std::mem::swap(&mut c.x, &mut c.x_trial);
-                    std::mem::swap(&mut c.c, &mut c.c_trial);
-                    std::mem::swap(&mut c.g, &mut c.g_trial);
-                    std::mem::swap(&mut c.jac, &mut c.jac_trial);
-                    c.f = c.f_trial;
-                    for (l, lq) in c.lambda.iter_mut().zip(&c.lambda_qp) {
-                        *l += alpha * (lq - *l);
+                Ls::Accepted { alpha, soc } if watching => {
+                    // Second step of a watchdog episode: keep both steps if together they
+                    // decrease the merit of the reference point (measured with its penalty).
+                    let rho_ref = self.wd.rho;
+                    let phi_cur = self.c.f + rho_ref * theta0;
+                    let phi_new = self.c.f_trial + rho_ref * self.theta(&self.c.c_trial);
+                    let dd_ref = self.wd.gd - rho_ref * self.wd.dtheta;
+                    self.wd.active = false;
+                    if phi_cur <= self.wd.phi
+                        || phi_new <= self.wd.phi + self.s.armijo * dd_ref
+                        || phi_new <= self.wd.phi
+                    {
+                        return Ok(self.accept(alpha, soc, form, shift.delta, qp_it0, false));
                     }
-                    for (v, vq) in c.nu.iter_mut().zip(&c.nu_qp) {
-                        *v += alpha * (vq - *v);
-                    }
-                    if soc {
-                        self.counters.soc_accepted += 1;
-                    }
-                    if form == QpForm::Elastic {
-                        self.counters.elastic_iterations += 1;
-                    }
-                    return Ok(StepReport {
-                        alpha,
-                        step_norm,
-                        delta: self.delta,
-                        qp_iterations: self.counters.qp_iterations - qp_it0,
-                        elastic: form == QpForm::Elastic,
-                        soc,
-                    });
+                    return self.watchdog_revert(qp_it0);
                 }
-                None if !ls_retried => {
+                Ls::Accepted { alpha, soc } => {
+                    return Ok(self.accept(alpha, soc, form, shift.delta, qp_it0, false));
+                }
+                Ls::FullRejected { soc } => {
+                    // Watchdog: take the full (corrected) step although the merit rose; the
+                    // next iteration decides whether to keep it.
+                    self.save_reference(gd, dtheta, theta0, shift.delta);
+                    self.counters.watchdog_steps += 1;
+                    return Ok(self.accept(1.0, soc, form, shift.delta, qp_it0, true));
+                }
+                Ls::Failed if watching => {
+                    self.wd.active = false;
+                    return self.watchdog_revert(qp_it0);
+                }
+                Ls::Failed if !ls_retried => {
                     // A shorter, more gradient-like step may still make progress.
                     ls_retried = true;
                     delta_floor = (shift.delta * 100.0).max(self.s.delta_init * 10.0);
                 }
-                None => break,
+                Ls::Failed => break,
             }
         }
         Err(SolveStatus::LineSearchFailed)
+    }
+
+    /// Moves the accepted trial point (with its derivatives) into the current iterate and
+    /// takes the QP multipliers.
+    fn accept(
+        &mut self,
+        alpha: f64,
+        soc: bool,
+        form: QpForm,
+        delta: f64,
+        qp_it0: usize,
+        relaxed: bool,
+    ) -> StepReport {
+        let dd2: f64 = self.c.d.iter().map(|v| v * v).sum();
+        let kappa = if dd2 > 0.0 {
+            self.curvature(delta) / dd2
+        } else {
+            0.0
+        };
+        let c = &mut *self.c;
+        c.convex
+            .after_step(delta, if soc { 1.0 } else { alpha }, kappa, self.s.delta_min);
+        let step_norm = inf_norm(if soc { &c.d_soc } else { &c.d });
+        std::mem::swap(&mut c.x, &mut c.x_trial);
+        std::mem::swap(&mut c.c, &mut c.c_trial);
+        std::mem::swap(&mut c.g, &mut c.g_trial);
+        std::mem::swap(&mut c.jac, &mut c.jac_trial);
+        c.f = c.f_trial;
+        // Multipliers move with the primal step: after a heavily cut step the QP multipliers
+        // belong to the rejected full step, and taking them would corrupt the next Hessian.
+        let a_l = if soc { 1.0 } else { alpha };
+        for (l, lq) in c.lambda.iter_mut().zip(&c.lambda_qp) {
+            *l += a_l * (lq - *l);
+        }
+        for (v, vq) in c.nu.iter_mut().zip(&c.nu_qp) {
+            *v += a_l * (vq - *v);
+        }
+        if soc {
+            self.counters.soc_accepted += 1;
+        }
+        if form == QpForm::Elastic {
+            self.counters.elastic_iterations += 1;
+        }
+        StepReport {
+            alpha,
+            step_norm,
+            delta,
+            qp_iterations: self.counters.qp_iterations - qp_it0,
+            elastic: form == QpForm::Elastic,
+            soc,
+            relaxed,
+        }
+    }
+
+    /// Saves the current iterate, its QP step and multipliers as the watchdog reference.
+    fn save_reference(&mut self, gd: f64, dtheta: f64, theta0: f64, delta: f64) {
+        let c = &mut *self.c;
+        let w = &mut c.wd;
+        w.x.copy_from_slice(&c.x);
+        w.c.copy_from_slice(&c.c);
+        w.g.copy_from_slice(&c.g);
+        w.jac.copy_from_slice(&c.jac);
+        w.lambda_qp.copy_from_slice(&c.lambda_qp);
+        w.nu_qp.copy_from_slice(&c.nu_qp);
+        w.d.copy_from_slice(&c.d);
+        self.wd = Watchdog {
+            active: true,
+            cooldown: 0,
+            f: c.f,
+            phi: c.f + self.rho * theta0,
+            rho: self.rho,
+            gd,
+            dtheta,
+            theta: theta0,
+            delta,
+        };
+    }
+
+    /// Ends a failed watchdog episode: back to the reference point, then an ordinary
+    /// backtracking search along its step (the full step is known to fail).
+    fn watchdog_revert(&mut self, qp_it0: usize) -> Result<StepReport, SolveStatus> {
+        self.counters.watchdog_reverts += 1;
+        {
+            let c = &mut *self.c;
+            let w = &c.wd;
+            c.x.copy_from_slice(&w.x);
+            c.c.copy_from_slice(&w.c);
+            c.g.copy_from_slice(&w.g);
+            c.jac.copy_from_slice(&w.jac);
+            c.lambda_qp.copy_from_slice(&w.lambda_qp);
+            c.nu_qp.copy_from_slice(&w.nu_qp);
+            c.d.copy_from_slice(&w.d);
+            c.f = self.wd.f;
+        }
+        self.wd.cooldown = WATCHDOG_COOLDOWN;
+        self.rho = self.rho.max(self.wd.rho);
+        let dd = (self.wd.gd - self.rho * self.wd.dtheta).min(0.0);
+        let t = Instant::now();
+        let ls = self.line_search(QpForm::Plain, dd, self.wd.theta, 0.0, false, 0.5);
+        self.times.line_search += t.elapsed();
+        match ls {
+            Ls::Accepted { alpha, soc } => {
+                Ok(self.accept(alpha, soc, QpForm::Plain, self.wd.delta, qp_it0, false))
+            }
+            _ => Err(SolveStatus::LineSearchFailed),
+        }
     }
 
     /// Evaluates `f`, `c` at `x + alpha * dir` (into the trial buffers); `None` if rejected.
@@ -703,15 +898,23 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
         ok
     }
 
-    /// Second-order correction after a rejected full step (trial buffers hold `x + d`).
-    /// Returns the merit value at the corrected point, evaluated into the trial buffers.
-    fn second_order_correction(&mut self, form: QpForm, gamma: f64) -> Option<f64> {
+    /// Second-order correction after a rejected full step. The trial buffers hold `x + p` with
+    /// `p = d` (first correction) or the previous corrected step (`repeat`); the corrected step
+    /// solves the same QP with the offsets `c(x + p) - J p`, so that its linearisation is exact
+    /// at `x + p`. Returns the merit value at the corrected point, evaluated into the trial
+    /// buffers (NaN if that point could not be evaluated), or `None` if the QP failed (the
+    /// trial buffers are then untouched).
+    fn second_order_correction(&mut self, form: QpForm, gamma: f64, repeat: bool) -> Option<f64> {
+        if self.s.soc == SocMode::Projection {
+            return self.soc_projection(form, repeat);
+        }
         {
             let c = &mut *self.c;
             let l = &c.layout;
+            let p = if repeat { &c.d_soc } else { &c.d };
             c.jd.fill(0.0);
             for k in 0..c.jac.len() {
-                c.jd[l.jac_rows[k]] += c.jac[k] * c.d[l.jac_cols[k]];
+                c.jd[l.jac_rows[k]] += c.jac[k] * p[l.jac_cols[k]];
             }
             let m_eq = l.m_eq;
             for i in 0..m_eq {
@@ -737,18 +940,60 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
             let sol = c.solvers.solution(form)?;
             c.d_soc.copy_from_slice(&sol.x[..c.n]);
         }
-        self.trial(1.0, true)
+        Some(self.trial(1.0, true).unwrap_or(f64::NAN))
     }
 
-    /// Backtracking Armijo search; on success the trial buffers hold the accepted point with
-    /// its derivatives. Returns `(alpha, soc_used)`.
-    fn line_search(&mut self, form: QpForm, dd: f64, theta0: f64, gamma: f64) -> Option<(f64, bool)> {
+    /// Projection variant of [`Self::second_order_correction`] (see [`crate::soc`]): the
+    /// correction of the step `p` in the trial buffers is the minimum-norm `q` with
+    /// `J_S q = -c_S(x + p)`, `S` the rows and bounds active in the QP solution.
+    fn soc_projection(&mut self, form: QpForm, repeat: bool) -> Option<f64> {
+        let c = &mut *self.c;
+        if !c.proj.valid {
+            let l = &c.layout;
+            let sol = c.solvers.solution(form)?;
+            let active = |row: usize| sol.s[row] <= 1e-7 * (1.0 + c.data.b[row].abs());
+            for i in 0..c.m {
+                c.soc_set[i] = i < l.m_eq || active(l.row_ineq0 + i - l.m_eq);
+            }
+            for i in 0..c.n {
+                c.soc_pinned[i] = l.is_fixed[i]
+                    || (c.lower_row[i] != usize::MAX && active(c.lower_row[i]))
+                    || (c.upper_row[i] != usize::MAX && active(c.upper_row[i]));
+            }
+            if !c.proj.factor(l, &c.jac, &c.soc_set, &c.soc_pinned) {
+                return None;
+            }
+        }
+        if !c.proj.correct(&c.c_trial, &c.soc_set, &mut c.soc_corr) {
+            return None;
+        }
+        for i in 0..c.n {
+            let base = if repeat { c.d_soc[i] } else { c.d[i] };
+            c.d_soc[i] = base + c.soc_corr[i];
+        }
+        Some(self.trial(1.0, true).unwrap_or(f64::NAN))
+    }
+
+    /// Backtracking Armijo search from `alpha0` (second-order corrections only when starting
+    /// at the full step). On acceptance the trial buffers hold the point with its derivatives.
+    /// With `watch`, a rejected full step (after its corrections) whose last evaluated point is
+    /// usable for the watchdog (violation below the cap, derivatives evaluable) is returned as
+    /// [`Ls::FullRejected`] instead of backtracking.
+    fn line_search(
+        &mut self,
+        form: QpForm,
+        dd: f64,
+        theta0: f64,
+        gamma: f64,
+        watch: bool,
+        alpha0: f64,
+    ) -> Ls {
         let s = self.s;
         let phi0 = self.c.f + self.rho * theta0;
         // Rounding slack so that steps at the noise level are not rejected forever.
         let slack = 10.0 * f64::EPSILON * (self.c.f.abs() + self.rho * theta0);
-        let mut alpha = 1.0f64;
-        let mut soc_tried = !s.second_order_correction;
+        let mut alpha = alpha0;
+        let mut soc_tried = s.max_soc == 0 || alpha0 < 1.0;
         while alpha >= s.alpha_min {
             let Some(phi) = self.trial(alpha, false) else {
                 alpha *= s.alpha_shrink_eval;
@@ -756,18 +1001,51 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
             };
             if phi <= phi0 + s.armijo * alpha * dd + slack {
                 if self.trial_derivatives() {
-                    return Some((alpha, false));
+                    return Ls::Accepted { alpha, soc: false };
                 }
                 alpha *= s.alpha_shrink_eval;
                 continue;
             }
-            if !soc_tried && alpha == 1.0 {
+            if alpha == 1.0 && !soc_tried {
+                // Up to max_soc corrections while each one still reduces the violation.
                 soc_tried = true;
-                if let Some(phi_soc) = self.second_order_correction(form, gamma)
-                    && phi_soc <= phi0 + s.armijo * dd + slack
+                let mut theta_prev = self.theta(&self.c.c_trial);
+                let mut last_soc = false;
+                for k in 0..s.max_soc {
+                    let Some(phi_soc) = self.second_order_correction(form, gamma, k > 0) else {
+                        break;
+                    };
+                    if phi_soc.is_nan() {
+                        // The corrected point could not be evaluated: the trial buffers are
+                        // no longer a usable point.
+                        last_soc = true;
+                        theta_prev = f64::INFINITY;
+                        break;
+                    }
+                    last_soc = true;
+                    if phi_soc <= phi0 + s.armijo * dd + slack {
+                        if self.trial_derivatives() {
+                            return Ls::Accepted {
+                                alpha: 1.0,
+                                soc: true,
+                            };
+                        }
+                        theta_prev = f64::INFINITY;
+                        break;
+                    }
+                    let theta_soc = self.theta(&self.c.c_trial);
+                    if theta_soc > SOC_DECREASE * theta_prev {
+                        break;
+                    }
+                    theta_prev = theta_soc;
+                }
+                let theta_t = self.theta(&self.c.c_trial);
+                if watch
+                    && theta_prev.is_finite()
+                    && theta_t <= WATCHDOG_THETA_FACTOR * theta0 + self.theta_cap
                     && self.trial_derivatives()
                 {
-                    return Some((1.0, true));
+                    return Ls::FullRejected { soc: last_soc };
                 }
             }
             // Safeguarded quadratic interpolation of phi along the ray.
@@ -782,6 +1060,6 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
             }
             alpha = next.clamp(0.1 * alpha, 0.5 * alpha);
         }
-        None
+        Ls::Failed
     }
 }

@@ -81,11 +81,12 @@ pub mod nlp;
 pub mod optimizer;
 mod qp;
 pub mod settings;
+pub mod soc;
 mod sparse;
 pub mod status;
 
 pub use cache::SqpCache;
 pub use nlp::{EvalError, Nlp};
 pub use optimizer::{SqpOptimizer, solve};
-pub use settings::{ElasticMode, SqpSettings};
+pub use settings::{ElasticMode, SocMode, SqpSettings};
 pub use status::{IterationInfo, PhaseTimes, SolveStatus, SqpError, SqpSolution, SqpStats};

@@ -111,6 +111,7 @@ impl<'a, N: Nlp + ?Sized> SqpOptimizer<'a, N> {
                         qp_iterations: r.map_or(0, |r| r.qp_iterations),
                         elastic: r.is_some_and(|r| r.elastic),
                         soc: r.is_some_and(|r| r.soc),
+                        relaxed: r.is_some_and(|r| r.relaxed),
                     });
                 }
                 if engine.converged(&m) {
@@ -145,6 +146,8 @@ impl<'a, N: Nlp + ?Sized> SqpOptimizer<'a, N> {
             solver_rebuilds: engine.c.solvers.rebuilds - rebuilds0,
             elastic_iterations: k.elastic_iterations,
             soc_accepted: k.soc_accepted,
+            watchdog_steps: k.watchdog_steps,
+            watchdog_reverts: k.watchdog_reverts,
             eval_rejections: k.eval_rejections,
             function_evals: k.function_evals,
             objective: engine.c.f,

@@ -16,6 +16,17 @@ pub enum ElasticMode {
     Always,
 }
 
+/// How second-order corrections are computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SocMode {
+    /// Minimum-norm projection onto the linearisation of the QP's active constraints at the
+    /// trial point (one sparse factorisation per iteration, see [`soc`](crate::soc)).
+    Projection,
+    /// Re-solve the QP with corrected constraint offsets (exact for changes of the active
+    /// set, but one Clarabel solve per correction).
+    Qp,
+}
+
 /// Settings of [`SqpOptimizer`](crate::SqpOptimizer).
 ///
 /// Build with `SqpSettings::default()` and the chainable setters, e.g.
@@ -45,6 +56,9 @@ pub struct SqpSettings {
     pub rho_margin_rel: f64,
     /// A penalty beyond this while still infeasible declares the problem locally infeasible.
     pub rho_max: f64,
+    /// How many times per solve an oversized penalty may be reset downwards (see
+    /// [`engine`](crate::engine)).
+    pub rho_resets: usize,
 
     /// Armijo sufficient-decrease constant on the merit's directional derivative.
     pub armijo: f64,
@@ -52,8 +66,16 @@ pub struct SqpSettings {
     pub alpha_min: f64,
     /// Step shrink factor after a rejected evaluation (EvalError / NaN).
     pub alpha_shrink_eval: f64,
-    /// Try a second-order correction when the full step is rejected (against the Maratos effect).
-    pub second_order_correction: bool,
+    /// Maximum number of successive second-order corrections tried when the full step is
+    /// rejected (against the Maratos effect); 0 disables them.
+    pub max_soc: usize,
+    /// How the corrections are computed.
+    pub soc: SocMode,
+    /// Watchdog (nonmonotone) strategy: when the full step and its corrections fail the
+    /// Armijo test, take it anyway and keep it only if the next step brings the merit below
+    /// that of the saved point (see [`engine`](crate::engine)). Off by default: with the
+    /// projected second-order corrections it did not pay off on collocation problems.
+    pub watchdog: bool,
     /// When to pose the QP in elastic form.
     pub elastic: ElasticMode,
 
@@ -100,10 +122,13 @@ impl Default for SqpSettings {
             rho_margin_abs: 1e-2,
             rho_margin_rel: 0.1,
             rho_max: 1e10,
+            rho_resets: 10,
             armijo: 1e-4,
             alpha_min: 1e-12,
             alpha_shrink_eval: 0.5,
-            second_order_correction: true,
+            max_soc: 10,
+            soc: SocMode::Projection,
+            watchdog: false,
             elastic: ElasticMode::OnFailure,
             delta_init: 1e-4,
             delta_min: 1e-10,
@@ -158,14 +183,20 @@ setters! {
     rho_margin_rel: f64,
     /// Sets [`rho_max`](SqpSettings::rho_max).
     rho_max: f64,
+    /// Sets [`rho_resets`](SqpSettings::rho_resets).
+    rho_resets: usize,
     /// Sets [`armijo`](SqpSettings::armijo).
     armijo: f64,
     /// Sets [`alpha_min`](SqpSettings::alpha_min).
     alpha_min: f64,
     /// Sets [`alpha_shrink_eval`](SqpSettings::alpha_shrink_eval).
     alpha_shrink_eval: f64,
-    /// Sets [`second_order_correction`](SqpSettings::second_order_correction).
-    second_order_correction: bool,
+    /// Sets [`max_soc`](SqpSettings::max_soc).
+    max_soc: usize,
+    /// Sets [`soc`](SqpSettings::soc).
+    soc: SocMode,
+    /// Sets [`watchdog`](SqpSettings::watchdog).
+    watchdog: bool,
     /// Sets [`elastic`](SqpSettings::elastic).
     elastic: ElasticMode,
     /// Sets [`delta_init`](SqpSettings::delta_init).

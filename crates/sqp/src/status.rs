@@ -73,6 +73,10 @@ pub struct SqpStats {
     pub elastic_iterations: usize,
     /// Accepted second-order corrections.
     pub soc_accepted: usize,
+    /// Watchdog steps (full steps taken although the merit rose).
+    pub watchdog_steps: usize,
+    /// Watchdog episodes that failed and returned to their reference point.
+    pub watchdog_reverts: usize,
     /// Trial points the NLP could not evaluate (EvalError or non-finite values).
     pub eval_rejections: usize,
     /// Objective and constraint evaluations (start point and line-search trials).
@@ -132,6 +136,8 @@ pub struct IterationInfo {
     pub elastic: bool,
     /// Whether the step was a second-order correction.
     pub soc: bool,
+    /// Whether the step was a watchdog step (taken although the merit rose).
+    pub relaxed: bool,
 }
 
 /// Errors that stop a solve before it starts (bad problem definition or settings). Numerical

@@ -78,10 +78,7 @@ fn hs071_reference_solution() {
     let mut log = Vec::new();
     let mut cache = SqpCache::new(&p).unwrap();
     let sol = SqpOptimizer::new(&p, &mut cache)
-        .with_callback(|it| {
-            eprintln!("{it:?}");
-            log.push(*it)
-        })
+        .with_callback(|it| log.push(*it))
         .solve(&x0)
         .unwrap();
     let st = &sol.stats;
@@ -279,9 +276,8 @@ fn hs007() {
     eprintln!("hs007: {:?}", sol.stats);
 }
 
-#[test]
-fn hs039() {
-    // min -x1  s.t.  x2 - x1^3 - x3^2 = 0,  x1^2 - x2 - x4^2 = 0, x0 = 2; x* = (1,1,0,0).
+/// HS039: min -x1  s.t.  x2 - x1^3 - x3^2 = 0,  x1^2 - x2 - x4^2 = 0; x* = (1,1,0,0).
+fn hs039_problem() -> Dense {
     let mut p = Dense::unbounded(4, 2, 0);
     p.f = Box::new(|x| Ok(-x[0]));
     p.grad = Box::new(|_, g| {
@@ -312,12 +308,15 @@ fn hs039() {
         h[3 * 4 + 3] = -2.0 * w[1];
         Ok(())
     });
+    p
+}
+
+#[test]
+fn hs039() {
+    // From the standard start x0 = (2, 2, 2, 2).
+    let p = hs039_problem();
     check_derivatives(&p, &[2.0, 2.0, 2.0, 2.0], &[0.5, -0.7]);
-    let mut cache = SqpCache::new(&p).unwrap();
-    let sol = SqpOptimizer::new(&p, &mut cache)
-        .with_callback(|it| eprintln!("{it:?}"))
-        .solve(&[2.0; 4])
-        .unwrap();
+    let sol = run(&p, &[2.0; 4], SqpSettings::default());
     assert_eq!(sol.stats.status, SolveStatus::Converged, "{:?}", sol.stats);
     for (i, v) in [1.0, 1.0, 0.0, 0.0].iter().enumerate() {
         assert_close(sol.x[i], *v, 1e-6, "x*");
@@ -360,4 +359,40 @@ fn fixed_variable_and_bound_multiplier() {
     assert_close(sol.lambda[0], 1.4, 1e-8, "lambda");
     assert_close(sol.bound_multipliers[1], -0.8, 1e-8, "nu_y");
     assert_kkt(&p, &sol, 1e-8, 1e-6);
+}
+
+#[test]
+fn hs071_and_hs039_under_every_strategy_variant() {
+    // Each alternative code path (watchdog, QP-based corrections, no corrections, shift-only
+    // convexification, always elastic) must still find the reference solutions.
+    let variants = [
+        ("watchdog", SqpSettings::default().watchdog(true)),
+        ("qp soc", SqpSettings::default().soc(sqp::SocMode::Qp)),
+        ("no soc", SqpSettings::default().max_soc(0)),
+        ("shift only", SqpSettings::default().augment(false)),
+        ("elastic", SqpSettings::default().elastic(ElasticMode::Always)),
+    ];
+    let p = hs071();
+    for (name, s) in variants.iter().cloned() {
+        let sol = run(&p, &[1.0, 5.0, 5.0, 1.0], s.max_iter(100));
+        assert_eq!(
+            sol.stats.status,
+            SolveStatus::Converged,
+            "{name}: {:?}",
+            sol.stats
+        );
+        assert_close(sol.stats.objective, 17.014_017_3, 1e-6, name);
+        assert_kkt(&p, &sol, 1e-8, 1e-6);
+    }
+    let p = hs039_problem();
+    for (name, s) in variants.iter().cloned() {
+        let sol = run(&p, &[2.0; 4], s.max_iter(100));
+        assert_eq!(
+            sol.stats.status,
+            SolveStatus::Converged,
+            "{name}: {:?}",
+            sol.stats
+        );
+        assert_close(sol.stats.objective, -1.0, 1e-8, name);
+    }
 }
