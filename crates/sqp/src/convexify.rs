@@ -29,10 +29,15 @@
 //! `delta_grow` from `delta_init`, or from `max(delta_min, t_last * delta_shrink)` when the
 //! previous iteration needed a shift (IPOPT's warm start), then bisecting geometrically.
 //! Taking `2 t` rather than "just PD" mirrors the most negative curvature instead of lifting it
-//! barely above zero, which would make the step along it arbitrarily long. The engine may
-//! impose a floor on `delta` (line-search history, retries; see [`Convexifier::after_step`]).
-//! So the exact Hessian is used whenever the reduced Hessian is positive definite (fast local
-//! convergence), and a proximal shift only where it is not.
+//! barely above zero, which would make the step along it arbitrarily long.
+//!
+//! A floor `mu` on `delta` (which skips the unshifted candidates) remembers the line search, in
+//! the manner of a Levenberg-Marquardt parameter: after a step accepted only at `alpha < 1`
+//! with shift `delta`, `mu = delta * min(1/alpha, 10)` (or `kappa (1/alpha - 1)` if no shift was
+//! used, `kappa` the model curvature along the step); after a full step `mu = delta / 5`. The
+//! engine also raises the floor to retry a failed line search or a non-descent step.
+//! So the exact Hessian is used whenever the reduced Hessian is positive definite and full
+//! steps are accepted (fast local convergence), and a proximal shift only where it is not.
 //!
 //! # Why
 //!

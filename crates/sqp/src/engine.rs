@@ -37,9 +37,9 @@
 //! below that of the saved point, the solver returns there and backtracks along the saved step.
 //!
 //! The line search feeds back into the convexification: a step accepted only at `alpha < 1`
-//! raises a floor on the next shift, a full step lets it decay (see
-//! [`Convexifier::after_step`](crate::convexify::Convexifier::after_step)), which acts like a
-//! trust-region radius on flat nonconvex problems.
+//! raises a floor on the next shift, a full step lets it decay (see the
+//! [`convexify`](crate::convexify) module), which acts like a trust-region radius on flat
+//! nonconvex problems.
 
 use crate::cache::SqpCache;
 use crate::convexify::Shift;
