@@ -4,34 +4,48 @@
 //! # Per interval of the superimposed grid
 //!
 //! 1. Task space, two bounds per component. (a) The paper's (20) with SPEC §5's 1/Delta
-//!    factors: the stored part's sup from the offline [`IntervalSummary`] (times r, r^2 for
-//!    the time scaling) plus the max |Bernstein coefficient| of delta' (resp. delta'') on the
-//!    interval. (b) The exact sup of |x_s' + delta'| (a quadratic: ends and vertex) and of
-//!    |x_s'' + delta''| (linear: ends).
-//! 2. Joint space. (21) with the global s_max and j_max = jdot_rate s_max |xdot_d|; and the
-//!    local mode: interval IK of the task box (Bernstein hull of x_d) gives a q box, over
-//!    which qdot = J^-1 xdot and qddot = J^-1 (xddot - Jdot qdot) are interval expressions.
-//!    The same interval IK proves q2 in the workspace on the whole interval (the kinematic
-//!    check), bisecting in time when a box is too wide.
-//! 3. Tracking. |w_i| <= d_bar m_inv_i, globally or (local constants) over the interval's
-//!    q box widened by the global |e| bound, as a running maximum in time (e(t) depends on
-//!    all of w on [0, t]); then the L1 impulse-response bounds of [`crate::tracking`].
-//! 4. Torque. (a) The paper's scalar (34) with the global constants (and its per-joint
-//!    form); (b) per joint, soundly: the commanded torque
+//!    factors: the stored part's sup from the offline [`library::IntervalSummary`] (times r,
+//!    r^2 for the time scaling) plus the max |Bernstein coefficient| of delta' (resp.
+//!    delta'') on the interval (18)-(19). (b) The exact sup of |x_s' + delta'| (a quadratic:
+//!    ends and vertex) and of |x_s'' + delta''| (linear: ends).
+//! 2. Joint space. (21) with the global s_max and j_max = jdot_rate s_max |xdot_d|
+//!    ([`joint_rate_bounds`]); and the local mode: interval IK of the task box (Bernstein hull
+//!    of x_d) gives a q box, over which qdot = J^-1 xdot (9) and
+//!    qddot = J^-1 (xddot - Jdot qdot) (12) are interval expressions. The same interval IK
+//!    proves q2 in the workspace on the whole interval (the kinematic check), bisecting in
+//!    time when a box is too wide; it is never sampled.
+//! 3. Tracking (22)-(25). |w_i| <= d_bar m_inv_i, globally or (local constants) over the
+//!    interval's q box widened by the global |e| bound, as a running maximum in time (e(t)
+//!    depends on all of w on [0, t]); then the L1 impulse-response bounds of
+//!    [`crate::tracking`] for |e|, |edot| and the feedback |u| itself.
+//! 4. Torque. (a) The paper's scalar (34) with the global constants ([`torque_bound`], and its
+//!    per-joint form [`torque_bound_per_joint`]); (b) per joint, soundly: the commanded torque
 //!    tau = M(q)(qddot_d + u) + C(q, qdot) qdot + G(q) + F(qdot), q = q_d - e,
-//!    qdot = qdot_d - edot, is one interval expression
-//!    `arm.inverse_dynamics::<Interval>(Q + E, Qdot + Edot, Qddot + U)` over the interval's
-//!    boxes, which keeps the correlations inside the dynamics. Where its enclosure is wide
-//!    (`split_tolerance`) the interval is bisected in time, down to `split_depth`.
+//!    qdot = qdot_d - edot (the controller acts on the measured state), is one interval
+//!    expression over the interval's boxes (Q + E, Qdot + Edot, Qddot + U), which keeps the
+//!    correlations inside the dynamics. [`Evaluator::Robot`] evaluates exactly
+//!    `arm.inverse_dynamics::<Interval>(Q + E, Qdot + Edot, Qddot + U)`;
+//!    [`Evaluator::Closed`] (the default) the same function in the closed form of
+//!    [`crate::closed`], with every trigonometric function once per box and E entering as a
+//!    Lipschitz widening of those enclosures. Where the enclosure overestimates a nominal
+//!    point value by more than `split_tolerance` tau_max,i the interval is bisected in time,
+//!    down to `split_depth`.
 //!
 //! # Soundness of (b)
 //!
-//! Every enclosure is an interval evaluation of the exact reference defined in
-//! [`crate::lte`]: Bernstein hulls and exact polynomial ranges in outward-rounded interval
-//! arithmetic, robot's interval IK, Jacobian, inverse kinematics and dynamics (sound over
-//! boxes by the inclusion property). The tracking error enters as boxes containing every
-//! e(t), edot(t), u(t) the bounded disturbance can cause. So for every disturbance with
-//! |tau_d,i| <= d_bar the commanded torque lies inside the reported bound on every interval.
+//! Every enclosure is an interval (or ball) evaluation of the exact reference defined in
+//! [`crate::lte`]: Bernstein hulls and exact polynomial ranges in rigorous arithmetic
+//! ([`crate::poly::Ball`], [`robot::Interval`]), interval IK, J^-1, Jdot and inverse dynamics
+//! (sound over boxes by the inclusion property, all model constants enclosed). The tracking
+//! error enters as boxes containing every e(t), edot(t), u(t) a disturbance with
+//! |tau_d,i| <= d_bar can cause, given e(0) = edot(0) = 0 (SPEC §2). So for every such
+//! disturbance the commanded torque lies inside the reported bound on every interval. The
+//! global constants of the paper's bounds are sound suprema ([`WorkspaceConstants`]), and its
+//! f64 chains only add and multiply non-negative upper bounds (inflated for rounding).
+//!
+//! At an optimal node the stored acceleration jumps; there the reference takes the values of
+//! the following piece, which the following interval's bound covers: interval n's bound holds
+//! on [t0, t1) and the last one's on the closed interval.
 
 use crate::closed::{ClosedForm, Trig};
 use crate::constants::WorkspaceConstants;
@@ -39,6 +53,7 @@ use crate::error::DeformError;
 use crate::grid::{GridInterval, SuperimposedGrid};
 use crate::ik::task_box_ik;
 use crate::lte::{Deformed, Goal, retarget};
+use crate::paper::{joint_rate_bounds, pos_up, torque_bound, torque_bound_per_joint};
 use crate::poly::{Ball, Coef, CubicB, diff, max_mag};
 use crate::stored::StoredTrajectory;
 use crate::tracking::{ErrorGains, Gains, paper_error_bounds, tracking_bounds};
@@ -424,15 +439,6 @@ fn mul_up(a: f64, b: f64) -> f64 {
     }
 }
 
-/// An upper bound of the exact value of an f64 expression built from non-negative inputs with
-/// `+` and `*` only (at most ~60 operations): each rounds by a relative 2^-53 at most and no
-/// cancellation can occur, so a relative 1e-13 covers them all; the absolute 1e-300 covers
-/// underflow.
-#[inline]
-fn pos_up(v: f64) -> f64 {
-    v * (1.0 + 1e-13) + 1e-300
-}
-
 /// The paper-style tracking terms of (34), fixed per checker.
 #[derive(Debug, Clone, Copy)]
 struct PaperTerms {
@@ -442,8 +448,6 @@ struct PaperTerms {
     ed_max: f64,
     /// max_i (kv_i |edot_i| + kp_i |e_i|): the paper's |u|.
     u_max: f64,
-    /// sqrt(m) rounded up.
-    sqrt_m: f64,
 }
 
 /// Sound upper bound of a non-negative expression evaluated on intervals.
@@ -494,7 +498,6 @@ impl Checker {
             u_max: (0..3).fold(0.0f64, |m, i| {
                 m.max(pos_up(g.kv[i] * ed_pp[i] + g.kp[i] * e_pp[i]))
             }),
-            sqrt_m: 3f64.sqrt().next_up(),
         };
         Ok(Self {
             arm: arm.clone(),
@@ -595,33 +598,14 @@ impl Checker {
         let xd_exact = xd_range.map(|v| v.mag());
         let xdd_exact = xdd_range.map(|v| v.mag());
 
-        // (21) and (34) with the global constants: sums and products of non-negative upper
-        // bounds, so plain f64 with one relative inflation at the end is an upper bound
+        // (21) and (34) with the global constants
         let k = &self.constants;
         let vx = xd_paper.iter().fold(0.0f64, |m, v| m.max(*v));
         let ax = xdd_paper.iter().fold(0.0f64, |m, v| m.max(*v));
-        let qd_p = pos_up(k.s_max * vx);
-        let j_max = pos_up(qd_p * k.jdot_rate);
-        let qdd_p = pos_up(k.s_max * (ax + j_max * qd_p));
-        let v_all = qd_p + self.paper_terms.ed_max;
+        let (qd_p, qdd_p) = joint_rate_bounds(k, vx, ax);
         let pt = &self.paper_terms;
-        let tau_paper = pos_up(
-            k.m_bar * qdd_p
-                + k.m_bar * pt.u_max
-                + k.c_bar * 3.0 * v_all * v_all
-                + k.g_bar
-                + k.v_b * pt.sqrt_m * v_all
-                + k.k_b,
-        );
-        let tau_paper_joint = std::array::from_fn(|i| {
-            pos_up(
-                k.m_bar_row[i] * (qdd_p + pt.u_max)
-                    + k.c_bar_row[i] * pt.sqrt_m * v_all * v_all
-                    + k.g_bar_row[i]
-                    + (qd_p + pt.ed[i]) * self.arm.viscous[i]
-                    + self.arm.coulomb[i],
-            )
-        });
+        let tau_paper = torque_bound(k, qd_p, qdd_p, pt.ed_max, pt.u_max);
+        let tau_paper_joint = torque_bound_per_joint(k, &self.arm, qd_p, qdd_p, &pt.ed, pt.u_max);
 
         // the sound per-joint bound, with the kinematic check
         let mut acc = Acc::new();

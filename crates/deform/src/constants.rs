@@ -56,7 +56,7 @@ pub struct WorkspaceConstants {
     pub m_bar_row: [f64; 3],
     /// m_inv (26): sup ||M(q)^-1||_inf over all q.
     pub m_inv_bar: f64,
-    /// Per row: sup sum_k |(M^-1)_ik(q)| (so |w_i| <= d_bar m_inv_row[i]).
+    /// Per row: sup sum_k |(M^-1)_ik(q)| (so |w_i| <= d_bar m_inv_row_i).
     pub m_inv_row: [f64; 3],
     /// c_bar (35): sup over q and ||qdot||_2 = 1 of ||C(q, qdot)||_inf.
     pub c_bar: f64,

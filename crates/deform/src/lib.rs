@@ -1,6 +1,6 @@
 //! The online stage of the paper: retarget a stored optimal trajectory to new boundary states
-//! by Laplacian Trajectory Editing (§IV) and check, in microseconds and soundly, that the
-//! deformed motion is executable within the torque limits under a bounded disturbance (§V).
+//! by Laplacian Trajectory Editing (§IV) and check, fast and soundly, that the deformed motion
+//! is executable within the torque limits under a bounded disturbance (§V).
 //!
 //! * [`summarize_intervals`] — offline precomputation per optimal interval (sups of
 //!   |xdot_o|, |xddot_o| and an enclosure of q), stored in the library.
@@ -14,10 +14,43 @@
 //!   torque (34)/(36) per interval, and the [`Verdict`] in a serialisable [`Report`].
 //! * [`nearest_entry`] — which entry to deform.
 //!
+//! ```ignore
+//! let checker = deform::Checker::new(&arm, deform::Settings::default())?; // constants cached
+//! let stored = deform::StoredTrajectory::from_entry(&entry)?;             // once per entry
+//! let goal = deform::Goal::to_end([-0.23, 0.56, 0.64, -0.53, 0.66, 0.03]).with_motion_time(1.0);
+//! let mut report = deform::Report::default();
+//! checker.check_into(&stored, &goal, &mut report)?;                        // no allocation
+//! assert!(report.feasible);
+//! ```
+//!
+//! # Bounds and why each is sound
+//!
+//! | quantity | paper-style | sound, used for the verdict |
+//! |---|---|---|
+//! | xdot_d, xddot_d | (20) with 1/Delta: stored sup + max Bernstein coefficient of delta', delta'' | exact sup of the quadratic / linear sum on the interval, enclosed in rigorous arithmetic |
+//! | qdot_d, qddot_d | (21): s_max, j_max from the workspace analysis | interval IK of the task box, J^-1 and (12) over the q box |
+//! | workspace | — | interval IK proves q2 in [q2_min, q2_max] on the whole interval (bisection), never sampled |
+//! | e, edot | (32) H2 norms (invalid for amplitudes, SPEC §5; reported) | L1 norms of the impulse responses (Young's inequality), closed form for every damping |
+//! | u = kv edot + kp e | kv \|edot\| + kp \|e\| | L1 norm of (kv s + kp)/(s^2 + kv s + kp): 1 + 2/e^2 for critical damping |
+//! | tau | (34) scalar, and per joint with row constants | per joint, one interval evaluation of the commanded torque over (Q + E, Qdot + Edot, Qddot + U), bisected where loose |
+//!
+//! The global constants are suprema by interval branch-and-bound (or exact closed forms), the
+//! online enclosures are interval/ball evaluations of the exact reference of [`lte`], and the
+//! tests check all of them against independent truth: a discrete LTE solve, dense sampling,
+//! 10^5 random configurations, numerically integrated impulse responses, and the closed-loop
+//! simulator of the `sim` crate with its standard disturbance set (zero violations).
+//!
 //! Where the paper is wrong the crate follows SPEC §5: the 1/Delta factors of (18)-(20), the
 //! L1 (not H2) norm for amplitude bounds of the tracking error, (33) with kv |edot|, and
 //! per-joint torque bounds. The verdict uses the sound per-joint interval bound by default;
-//! the paper's scalar is always computed alongside.
+//! the paper's scalar is always computed alongside (on this robot it is about five orders of
+//! magnitude above the simulated torque).
+//!
+//! # Cost
+//!
+//! A query is dominated by the interval evaluations (IK, J^-1, dynamics) on the ~50 intervals
+//! of the superimposed grid (K = 16, N = 40), plus bisections: [`Settings::split_depth`]
+//! trades speed for tightness ([`Report::evaluations`] counts them).
 
 #![warn(missing_docs)]
 // Index loops mirror the subscripts of the formulas they implement.
@@ -33,6 +66,7 @@ pub mod grid;
 pub mod ik;
 pub mod joint;
 pub mod lte;
+pub mod paper;
 pub mod poly;
 pub mod select;
 pub mod stored;
@@ -48,6 +82,7 @@ pub use grid::{GridInterval, SuperimposedGrid, superimposed_grid};
 pub use ik::task_box_ik;
 pub use joint::JointSampler;
 pub use lte::{Deformed, Goal, retarget};
+pub use paper::{joint_rate_bounds, torque_bound, torque_bound_per_joint};
 pub use poly::{Cubic, CubicI, bernstein_hull};
 pub use select::{EntryMetric, nearest_entry, nearest_entry_with};
 pub use stored::{StoredTrajectory, summarize_intervals};

@@ -13,7 +13,7 @@
 use robot::Interval;
 
 /// A cubic in Taylor form about the left end of its interval:
-/// p(s) = c[0] + c[1] s + c[2] s^2 + c[3] s^3, s >= 0 in seconds (the power form of (6)/(8)).
+/// p(s) = c0 + c1 s + c2 s^2 + c3 s^3 (`self.0[k]` = ck), s >= 0 in seconds (the power form of (6)/(8)).
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct Cubic(pub [f64; 4]);
 

@@ -92,13 +92,30 @@ impl StoredTrajectory {
                 summaries: summaries.len(),
             });
         }
+        // the paper's bound (20) trusts the stored sups: refuse summaries that understate them
+        let pieces = hermite_pieces(traj);
+        for (j, (p, sum)) in pieces.iter().zip(summaries).enumerate() {
+            let h = Interval::point(traj.t[j + 1]) - Interval::point(traj.t[j]);
+            for c in 0..3 {
+                let ci = CubicI::from_cubic(&p[c]);
+                let (v, a) = (ci.velocity_range(h).mag(), ci.acceleration_range(h).mag());
+                let low = |stored: f64, exact: f64| !(stored >= exact * (1.0 - 1e-9) - 1e-12);
+                if low(sum.xd_sup[c], v) || low(sum.xdd_sup[c], a) {
+                    return Err(DeformError::BadTrajectory(format!(
+                        "the summary of interval {j} understates sup |xdot| or sup |xddot| of component {c} \
+                         ({} < {v} or {} < {a}); recompute it with summarize_intervals",
+                        sum.xd_sup[c], sum.xdd_sup[c]
+                    )));
+                }
+            }
+        }
         let state = |j: usize| -> BoundaryState {
             let (x, v) = (traj.x[j], traj.xd[j]);
             [x[0], x[1], x[2], v[0], v[1], v[2]]
         };
         Ok(Self {
             t: traj.t.clone(),
-            pieces: hermite_pieces(traj),
+            pieces,
             summaries: summaries.to_vec(),
             start: state(0),
             end: state(n - 1),

@@ -379,3 +379,16 @@ fn nearest_entry_uses_the_scaled_metric_and_skips_failures() {
     let s = StoredTrajectory::from_entry(&entries[2]).unwrap();
     assert!(checker().check(&s, &Goal::to_end(DEFORM_END)).is_ok());
 }
+
+#[test]
+fn summaries_that_understate_the_sups_are_refused() {
+    let arm = arm();
+    let tr = synthetic_trajectory(&arm, START, NOMINAL_END, 1.0, 40);
+    let mut s = summarize_intervals(&arm, &tr).unwrap();
+    assert!(StoredTrajectory::new(&tr, &s).is_ok());
+    s[7].xd_sup[1] *= 0.9;
+    assert!(matches!(
+        StoredTrajectory::new(&tr, &s),
+        Err(DeformError::BadTrajectory(_))
+    ));
+}
