@@ -127,6 +127,8 @@ pub(crate) struct Engine<'a, N: Nlp + ?Sized> {
     elastic_sticky: bool,
     pub counters: Counters,
     pub times: PhaseTimes,
+    /// Start of the solve (for the QP time limit).
+    pub started: Instant,
 }
 
 /// Fraction of the linearised violation reduction the penalty rule reserves for descent.
@@ -206,6 +208,7 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
             elastic_sticky: false,
             counters: Counters::default(),
             times: PhaseTimes::default(),
+            started: Instant::now(),
         }
     }
 
@@ -524,10 +527,21 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
         s + delta * d.iter().map(|v| v * v).sum::<f64>()
     }
 
+    /// Whether the solve's wall-clock limit has been reached.
+    fn out_of_time(&self) -> bool {
+        self.s.max_time.is_some_and(|m| self.started.elapsed() >= m)
+    }
+
     fn run_qp(&mut self, form: QpForm, qb_only: bool) -> QpStatus {
         let t = Instant::now();
         let c = &mut *self.c;
-        let (st, it) = c.solvers.solve(form, &mut c.layout, &mut c.data, self.s, qb_only);
+        let time_left = self
+            .s
+            .max_time
+            .map(|m| m.saturating_sub(self.started.elapsed()).as_secs_f64());
+        let (st, it) = c
+            .solvers
+            .solve(form, &mut c.layout, &mut c.data, self.s, qb_only, time_left);
         self.counters.qp_solves += 1;
         self.counters.qp_iterations += it;
         self.times.qp += t.elapsed();
@@ -571,6 +585,10 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
             QpForm::Plain
         };
         let mut st = self.run_qp(form, false);
+        if st != QpStatus::Solved && self.out_of_time() {
+            // Clarabel was stopped by the time limit: no recovery, report the limit.
+            return Err(SolveStatus::MaxTime);
+        }
         if st != QpStatus::Solved && form == QpForm::Plain {
             form = QpForm::Elastic;
             st = self.run_qp(form, false);

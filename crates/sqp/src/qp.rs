@@ -369,6 +369,7 @@ impl QpSolvers {
         data: &mut QpData,
         settings: &SqpSettings,
         qb_only: bool,
+        time_left: Option<f64>,
     ) -> (QpStatus, usize) {
         let n = layout.n;
         if form == QpForm::Plain {
@@ -420,6 +421,12 @@ impl QpSolvers {
             }
         }
         let solver = slot.as_mut().expect("solver was just built");
+        if let Some(t) = time_left {
+            // Keep a QP from overrunning the solve's wall-clock limit.
+            let mut st = solver.settings().clone();
+            st.time_limit = t.max(1e-3);
+            let _ = solver.update_settings(st);
+        }
         solver.solve();
         let sol = &solver.solution;
         let status = match sol.status {
