@@ -88,7 +88,10 @@ pub struct Settings {
     /// Largest bisection depth of one grid interval for the torque bound (0: one interval
     /// evaluation per grid interval).
     pub split_depth: u32,
-    /// Bisect while some joint's torque enclosure is wider than this fraction of its limit.
+    /// Bisect an interval while, for some joint, its torque enclosure exceeds the nominal
+    /// torque at the interval's midpoint (a point of the true range) by more than this
+    /// fraction of the joint's limit (an estimate of the interval overestimation; it only
+    /// steers the effort, never the soundness).
     pub split_tolerance: f64,
     /// Largest bisection depth to prove the workspace by interval IK.
     pub kinematic_depth: u32,
@@ -354,6 +357,18 @@ pub struct Report {
     pub intervals: Vec<IntervalReport>,
     /// Interval inverse-dynamics evaluations in total.
     pub evaluations: u32,
+}
+
+impl Report {
+    /// The grid points t_0 < t_1 < ... of the report's intervals (for per-interval comparisons
+    /// with a simulation, or for plotting).
+    pub fn grid_knots(&self) -> Vec<f64> {
+        let mut k: Vec<f64> = self.intervals.iter().map(|i| i.t0).collect();
+        if let Some(last) = self.intervals.last() {
+            k.push(last.t1);
+        }
+        k
+    }
 }
 
 /// Per-joint limits tau_max,i.

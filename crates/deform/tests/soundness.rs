@@ -134,3 +134,37 @@ fn split_tradeoff() {
         );
     }
 }
+
+/// The robot's generic interval evaluator is sound too (looser), and so is the check with
+/// non-critical gains (under- and over-damped joints) and a larger disturbance, where the L1
+/// norms come from the general closed forms.
+#[test]
+fn other_evaluator_and_other_gains_are_sound() {
+    let arm = arm();
+    let stored = synthetic_stored(&arm);
+    let goal = paper_deform_goal();
+    let robot_eval = Checker::new(&arm, Settings::default().evaluator(deform::Evaluator::Robot)).unwrap();
+    let d = robot_eval.retarget(&stored, &goal).unwrap();
+    let mut rep = Report::default();
+    robot_eval.check_deformed(&d, &mut rep);
+    let worst = simulated_worst(&arm, &d, &rep, &reduced_set(0.01, 3));
+    let (v, b, _) = compare(&rep, &worst);
+    eprintln!(
+        "robot evaluator: {:?}, violations {v}, bound/simulated {b:.3}",
+        rep.verdict
+    );
+    assert_eq!(v, 0);
+
+    let (kp, kv) = ([400.0, 900.0, 400.0], [20.0, 90.0, 60.0]);
+    let gains = deform::Gains { kp, kv };
+    let c = Checker::new(&arm, Settings::default().gains(gains).d_bar(0.05)).unwrap();
+    let d = c.retarget(&stored, &goal).unwrap();
+    c.check_deformed(&d, &mut rep);
+    let worst = simulated_worst_with(&arm, &d, &rep, &reduced_set(0.05, 4), &sim::Gains { kp, kv });
+    let (v, b, _) = compare(&rep, &worst);
+    eprintln!(
+        "gains {kp:?}/{kv:?}, d_bar 0.05: {:?}, violations {v}, bound/simulated {b:.3}, |e| bound {:?}",
+        rep.verdict, rep.tracking.e
+    );
+    assert_eq!(v, 0);
+}

@@ -100,13 +100,23 @@ pub fn simulated_worst(
     rep: &deform::Report,
     set: &sim::DisturbanceSet,
 ) -> Vec<[f64; 3]> {
+    simulated_worst_with(arm, d, rep, set, &sim::Gains::PAPER)
+}
+
+/// [`simulated_worst`] with other PD gains.
+pub fn simulated_worst_with(
+    arm: &Planar3,
+    d: &Deformed<'_>,
+    rep: &deform::Report,
+    set: &sim::DisturbanceSet,
+    gains: &sim::Gains,
+) -> Vec<[f64; 3]> {
     let reference = DeformedReference::new(arm, d);
     let knots = knots(rep);
     let mut worst = vec![[0.0f64; 3]; rep.intervals.len()];
     for model in &set.entries {
         let mut m = model.model.clone();
-        let rec = sim::simulate(arm, &reference, &sim::Gains::PAPER, &mut m, sim::DEFAULT_STEP)
-            .expect("simulation runs");
+        let rec = sim::simulate(arm, &reference, gains, &mut m, sim::DEFAULT_STEP).expect("simulation runs");
         let (e, ed) = (rec.max_abs_error(), rec.max_abs_error_rate());
         for i in 0..3 {
             assert!(
