@@ -421,10 +421,11 @@ impl QpSolvers {
             }
         }
         let solver = slot.as_mut().expect("solver was just built");
-        if let Some(t) = time_left {
+        let limit = time_left.map_or(f64::INFINITY, |t| t.max(1e-3));
+        if solver.settings().time_limit != limit {
             // Keep a QP from overrunning the solve's wall-clock limit.
             let mut st = solver.settings().clone();
-            st.time_limit = t.max(1e-3);
+            st.time_limit = limit;
             let _ = solver.update_settings(st);
         }
         solver.solve();
