@@ -28,7 +28,7 @@ pub struct SqpCache {
     pub(crate) solvers: QpSolvers,
     pub(crate) convex: Convexifier,
     /// Clarabel-relevant settings the solvers were built with.
-    pub(crate) qp_key: Option<(u32, u64, bool)>,
+    pub(crate) qp_key: Option<(u32, u64, bool, u64)>,
 
     pub(crate) lb: Vec<f64>,
     pub(crate) ub: Vec<f64>,

@@ -80,7 +80,12 @@ impl<'a, N: Nlp + ?Sized> SqpOptimizer<'a, N> {
             *self.cache = SqpCache::new(self.nlp)?;
         }
         let s = &self.settings;
-        let key = (s.qp_max_iter, s.qp_tol.to_bits(), s.qp_equilibrate);
+        let key = (
+            s.qp_max_iter,
+            s.qp_tol.to_bits(),
+            s.qp_equilibrate,
+            s.qp_refine_tol.to_bits(),
+        );
         if self.cache.qp_key != Some(key) {
             self.cache.solvers.clear();
             self.cache.qp_key = Some(key);

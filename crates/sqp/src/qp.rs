@@ -446,7 +446,7 @@ impl QpSolvers {
 }
 
 /// Clarabel settings for SQP subproblems: silent, no presolve and no zero dropping (both would
-/// forbid in-place data updates), tight tolerances.
+/// forbid in-place data updates), tight tolerances, iterative refinement to `qp_refine_tol`.
 pub(crate) fn clarabel_settings(s: &SqpSettings) -> DefaultSettings<f64> {
     DefaultSettingsBuilder::default()
         .verbose(false)
@@ -457,6 +457,8 @@ pub(crate) fn clarabel_settings(s: &SqpSettings) -> DefaultSettings<f64> {
         .tol_gap_rel(s.qp_tol)
         .tol_feas(s.qp_tol)
         .equilibrate_enable(s.qp_equilibrate)
+        .iterative_refinement_reltol(s.qp_refine_tol)
+        .iterative_refinement_abstol(s.qp_refine_tol)
         .build()
         .expect("valid Clarabel settings")
 }

@@ -105,8 +105,13 @@ pub struct SqpSettings {
     pub qp_max_iter: u32,
     /// Clarabel gap and feasibility tolerance (absolute and relative).
     pub qp_tol: f64,
-    /// Clarabel data equilibration (computed once, when a QP solver is built).
+    /// Clarabel data equilibration. Off by default: Clarabel computes it once, when a QP
+    /// solver is built, and it goes stale as the shifts change `P` by orders of magnitude
+    /// between iterations (measured: more QP iterations and failed QPs).
     pub qp_equilibrate: bool,
+    /// Relative and absolute tolerance of Clarabel's iterative refinement of its KKT solves
+    /// (Clarabel's defaults, 1e-13/1e-12, cost ~20% more time for the same SQP iterations).
+    pub qp_refine_tol: f64,
 }
 
 impl Default for SqpSettings {
@@ -143,6 +148,7 @@ impl Default for SqpSettings {
             qp_max_iter: 200,
             qp_tol: 1e-10,
             qp_equilibrate: false,
+            qp_refine_tol: 1e-10,
         }
     }
 }
@@ -225,6 +231,8 @@ setters! {
     qp_tol: f64,
     /// Sets [`qp_equilibrate`](SqpSettings::qp_equilibrate).
     qp_equilibrate: bool,
+    /// Sets [`qp_refine_tol`](SqpSettings::qp_refine_tol).
+    qp_refine_tol: f64,
 }
 
 impl SqpSettings {
@@ -233,7 +241,7 @@ impl SqpSettings {
         // `in_range` is false for NaN, so every check below also rejects NaN.
         let in_range = |v: f64, lo: f64, hi: f64| v > lo && v < hi;
         let inf = f64::INFINITY;
-        let checks: [(bool, &'static str); 15] = [
+        let checks: &[(bool, &'static str)] = &[
             (in_range(self.tol_feas, 0.0, inf), "tol_feas"),
             (in_range(self.tol_opt, 0.0, inf), "tol_opt"),
             (in_range(self.tol_compl, 0.0, inf), "tol_compl"),
