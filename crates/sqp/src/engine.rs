@@ -13,8 +13,8 @@
 //! derivatives cannot be evaluated.
 //!
 //! The penalty is monotone except for a bounded number of resets. After every QP,
-//! `rho <- max(rho, rho_req)`, `rho_req = max(|lambda_QP|_inf (1 + margin_rel) + margin_abs, rho_NW)`
-//! with the
+//! `rho <- max(rho, rho_req)`,
+//! `rho_req = max(|lambda_QP|_inf (1 + margin_rel) + margin_abs, rho_NW)` with the
 //! Byrd-Nocedal-Wright bound `rho_NW = (g'd + max(d'(H + delta I)d, 0)/2) / ((1 - tau) (theta -
 //! theta_lin))`, `tau = 0.1`, which makes `D <= -tau rho (theta - theta_lin) < 0` even where
 //! `H + delta I` is convex only on the active null space. If `D` is still not negative (a
@@ -25,12 +25,19 @@
 //! `2 rho_req`, at most `rho_resets` times per solve (after which it is monotone again, which
 //! keeps the usual convergence argument).
 //!
-//! If the full step is rejected, up to `max_soc` second-order corrections are tried (as in
-//! IPOPT): the same QP with the constraint offsets `c(x)` replaced by `c(x + p) - J p`, `p` the
-//! last (corrected) step (a `q`/`b`-only update of the Clarabel solver), each accepted under
-//! the same Armijo test, repeated while each correction still shrinks the violation. This
-//! avoids the Maratos effect near the solution and lets long steps follow curved constraint
-//! manifolds. A failed line search is retried once with a larger shift.
+//! If the full step is rejected, up to `max_soc` (default 10) second-order corrections are
+//! tried, each making the constraints active in the QP solution hold to first order at the
+//! last corrected point `x + p`: by default the minimum-norm projection
+//! `q = argmin |q| s.t. J_S q = -c_S(x + p)` (one sparse factorisation per iteration, see
+//! [`soc`](crate::soc)), or, with [`SocMode::Qp`], the same QP with the offsets `c(x)` replaced
+//! by `c(x + p) - J p`. Each is accepted under the same Armijo test, and they are repeated
+//! while each still shrinks the violation. This avoids the Maratos effect near the solution and
+//! lets long steps follow strongly curved constraint manifolds (on the collocation problem the
+//! projected corrections cut the iterations from ~200 to ~20: re-solving the QP re-optimises
+//! and drifts, the projection only restores feasibility). A failed line search is retried once
+//! with a larger shift. The multipliers move with the accepted step length
+//! (`lambda += alpha (lambda_QP - lambda)`): after a heavily cut step the QP multipliers belong
+//! to the rejected full step and would corrupt the next Hessian.
 //!
 //! Optionally (`watchdog`, off by default), a full step rejected even after its corrections
 //! is taken anyway; if the next step does not bring the merit (with the reference penalty)

@@ -337,6 +337,28 @@ fn collocation_sized_problem_converges_fast() {
     assert_kkt(&p, &sol, 1e-8, 1e-6);
     assert_eq!(st.solver_rebuilds, 0);
     assert!(st.iterations <= 40, "{st:?}");
+    // Perturbed starts (deterministic) reach the same optimum through the same cache.
+    for seed in 1..=3u64 {
+        let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let mut rnd = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let xp: Vec<f64> = x0.iter().map(|v| v + 0.1 * rnd()).collect();
+        let s = SqpOptimizer::new(&p, &mut cache).solve(&xp).unwrap();
+        eprintln!("seed {seed}: {:?}", s.stats);
+        assert_eq!(
+            s.stats.status,
+            SolveStatus::Converged,
+            "seed {seed}: {:?}",
+            s.stats
+        );
+        assert!((s.stats.objective - st.objective).abs() <= 1e-6 * (1.0 + st.objective.abs()));
+        assert_kkt(&p, &s, 1e-8, 1e-6);
+        assert_eq!(s.stats.solver_builds + s.stats.solver_rebuilds, 0);
+    }
     // Re-solving from the solution converges immediately to the same point.
     let again = SqpOptimizer::new(&p, &mut cache).solve(&sol.x).unwrap();
     assert_eq!(again.stats.status, SolveStatus::Converged);
