@@ -16,10 +16,10 @@ fn output_is_byte_identical_across_job_counts() {
     assert_eq!(
         names,
         [
+            "t/tf=0.9/effort-above-gravity/dx=+0",
+            "t/tf=0.9/effort-above-gravity/dx=+0.02",
             "t/tf=1/effort-above-gravity/dx=+0",
-            "t/tf=1/effort-above-gravity/dx=+0.02",
-            "t/tf=1/effort/dx=+0",
-            "t/tf=1/effort/dx=+0.02"
+            "t/tf=1/effort-above-gravity/dx=+0.02"
         ]
     );
     // no temporary or probe file is left behind

@@ -14,8 +14,9 @@ fn info_json_lists_the_entries() {
     assert_eq!(doc["format_version"], library::format::FORMAT_VERSION);
     let entries = doc["entries"].as_array().unwrap();
     assert_eq!(entries.len(), 4);
-    assert_eq!(entries[0]["name"], "t/tf=1/effort-above-gravity/dx=+0");
-    assert_eq!(entries[2]["problem"]["cost"], "effort");
+    assert_eq!(entries[0]["name"], "t/tf=0.9/effort-above-gravity/dx=+0");
+    assert_eq!(entries[2]["problem"]["tf"], 1.0);
+    assert_eq!(entries[1]["problem"]["cost"], "effort-above-gravity");
     assert_eq!(entries[0]["problem"]["intervals"], 10);
     for e in entries {
         assert!(e["status"] == "solved" || e["status"] == "failed");
@@ -24,7 +25,7 @@ fn info_json_lists_the_entries() {
     // and the table form names every entry
     let (so, _) = run_ok(&["info", out.to_str().unwrap()], 0);
     assert!(
-        so.contains("robot planar3") && so.contains("t/tf=1/effort/dx=+0.02"),
+        so.contains("robot planar3") && so.contains("t/tf=1/effort-above-gravity/dx=+0.02"),
         "{so}"
     );
 }
@@ -34,30 +35,36 @@ fn check_passes_on_a_fresh_bake_and_fails_on_a_tampered_one() {
     let d = tempfile::tempdir().unwrap();
     let spec = write(d.path(), "s.toml", &small_spec(""));
     let out = d.path().join("o.lib");
-    bake(&spec, &out, &["--strict"]);
+    bake(&spec, &out, &[]);
     let (spec_s, out_s) = (spec.to_str().unwrap(), out.to_str().unwrap());
     let (so, _) = run_ok(&["check", out_s, "--config", spec_s], 0);
     assert!(so.contains("check passed: 4 of 4"), "{so}");
     let (so, _) = run_ok(&["check", out_s, "--config", spec_s, "--sample", "2"], 0);
     assert!(so.contains("check passed: 2 of 4"), "{so}");
 
-    // one torque moved by 1e-3 tau_max: past the 1e-5 tau_max tolerance
+    // tamper with solved entries (the last and the first that converged)
     let lib = library::read(&out).unwrap();
+    let solved: Vec<usize> = (0..4)
+        .filter(|&i| lib.entries[i].status == library::EntryStatus::Solved)
+        .collect();
+    assert!(!solved.is_empty(), "no entry of the test spec converged");
+    let (first, last) = (solved[0], *solved.last().unwrap());
+
+    // one torque moved by 1e-3 tau_max: past the 1e-5 tau_max tolerance
     let mut t = lib.clone();
-    let traj = t.entries[3].trajectory.as_mut().unwrap();
+    let traj = t.entries[last].trajectory.as_mut().unwrap();
     traj.tau[5][1] += 1e-3 * 15.0;
     let bad = d.path().join("tau.lib");
     library::write(&bad, &t).unwrap();
     let (so, se) = run_ok(&["check", bad.to_str().unwrap(), "--config", spec_s], 3);
-    assert!(
-        so.contains("DRIFT  t/tf=1/effort/dx=+0.02") && so.contains("torques"),
-        "{so}"
-    );
+    let drift = format!("DRIFT  {}", lib.entries[last].name);
+    assert!(so.contains(&drift) && so.contains("torques"), "{so}");
+    assert_eq!(so.matches("DRIFT").count(), 1, "{so}");
     assert!(se.contains("check failed"), "{se}");
 
     // an objective moved by 1e-4 relative
     let mut o = lib.clone();
-    o.entries[0].solve.objective *= 1.0 + 1e-4;
+    o.entries[first].solve.objective *= 1.0 + 1e-4;
     library::write(&bad, &o).unwrap();
     let (so, _) = run_ok(&["check", bad.to_str().unwrap(), "--config", spec_s], 3);
     assert!(so.contains("objective"), "{so}");
@@ -67,4 +74,48 @@ fn check_passes_on_a_fresh_bake_and_fails_on_a_tampered_one() {
     short.entries.pop();
     library::write(&bad, &short).unwrap();
     run_ok(&["check", bad.to_str().unwrap(), "--config", spec_s], 3);
+}
+
+#[test]
+fn strict_turns_any_failure_into_exit_3() {
+    let d = tempfile::tempdir().unwrap();
+    // the nominal problem, and one that asks for 4 m/s after 0.2 s: beyond the torque limits
+    let spec = format!(
+        r#"robot = "{}"
+[defaults]
+tf = 1.0
+intervals = 10
+start = {{ position = [0.0, 0.30, 0.7853981633974483] }}
+[[problem]]
+name = "easy"
+end = {{ position = [-0.18, 0.46, 0.7853981633974483], velocity = [-0.40, 0.40, 0.08] }}
+[[problem]]
+name = "too-fast"
+tf = 0.2
+end = {{ position = [-0.18, 0.46, 0.7853981633974483], velocity = [-4.0, 4.0, 0.8] }}
+"#,
+        robot_file().display().to_string().replace('\\', "/")
+    );
+    let spec = write(d.path(), "s.toml", &spec);
+    let out = d.path().join("o.lib");
+    let args = ["--config", spec.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    let (so, _) = run_ok(&args, 0);
+    assert!(
+        so.contains("1 solved, 1 failed") && so.contains("failed: too-fast: "),
+        "{so}"
+    );
+    let lib = library::read(&out).unwrap();
+    assert!(matches!(&lib.entries[1].status, library::EntryStatus::Failed { reason } if !reason.is_empty()));
+    assert_eq!(
+        lib.entries[0].intervals.len(),
+        10,
+        "one interval summary per interval"
+    );
+    let strict = [&args[..], &["--strict"]].concat();
+    run_ok(&strict, 3);
+    assert_eq!(
+        library::read(&out).unwrap(),
+        lib,
+        "the library is written all the same"
+    );
 }

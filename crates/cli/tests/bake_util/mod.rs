@@ -9,7 +9,8 @@ pub fn robot_file() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs/planar3.toml")
 }
 
-/// A 4-entry batch (N = 10, both costs, two end positions), small enough to bake in seconds.
+/// A 4-entry batch (N = 10, two motion times, two end positions), small enough to bake in
+/// about a second.
 pub fn small_spec(extra: &str) -> String {
     format!(
         r#"robot = "{}"
@@ -22,7 +23,7 @@ start = {{ position = [0.0, 0.30, 0.7853981633974483] }}
 [[grid]]
 name = "t"
 end = {{ position = [-0.18, 0.46, 0.7853981633974483], velocity = [-0.40, 0.40, 0.08] }}
-cost = ["effort-above-gravity", "effort"]
+tf = [0.9, 1.0]
 end_dx = [0.0, 0.02]
 "#,
         robot_file().display().to_string().replace('\\', "/")
@@ -59,11 +60,23 @@ pub fn run_ok(args: &[&str], code: i32) -> (String, String) {
     (so, se)
 }
 
-/// Bakes `spec` into `out` with extra flags, expecting success.
+/// Bakes `spec` into `out` with extra flags, expecting a library: exit 0, or 3 when every
+/// entry failed to converge (what these tests check does not depend on the solver's success).
 pub fn bake(spec: &Path, out: &Path, extra: &[&str]) -> (String, String) {
     let mut args = vec!["--config", spec.to_str().unwrap(), "--out", out.to_str().unwrap()];
     args.extend_from_slice(extra);
-    run_ok(&args, 0)
+    let o = run(&args);
+    let (so, se) = (
+        String::from_utf8_lossy(&o.stdout).to_string(),
+        String::from_utf8_lossy(&o.stderr).to_string(),
+    );
+    let code = o.status.code();
+    assert!(
+        code == Some(0) || (code == Some(3) && so.contains(" 0 solved")),
+        "ocp-bake {args:?}: exit {code:?}\nstdout:\n{so}\nstderr:\n{se}"
+    );
+    assert!(out.exists(), "{so}{se}");
+    (so, se)
 }
 
 /// The `ocp-bake: error: ...` lines of a stderr (a failed command prints exactly one).
