@@ -1,6 +1,6 @@
 //! `paper-deform` on the real `paper` trajectory solved by the collocation crate (SPEC §3),
-//! with per-joint margins. Ignored by default (the SQP solve takes seconds); run with
-//! `cargo test --release -p deform --test paper_baked -- --ignored --nocapture`.
+//! with per-joint margins against the simulator's standard disturbance set (about two seconds;
+//! `--nocapture` prints the margins).
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 mod common;
 use common::*;
@@ -9,7 +9,6 @@ use library::Trajectory;
 use sim::{DisturbanceSet, max_abs_torque_per_interval, simulate};
 
 #[test]
-#[ignore = "solves the OCP (seconds); run with --ignored"]
 fn paper_deform_on_the_baked_paper_trajectory() {
     let arm = arm();
     let t0 = std::time::Instant::now();
