@@ -476,6 +476,10 @@ mod tests {
             }
             if q[1].sin().abs() > 0.1 {
                 let jv = cf.inverse_jacobian(&tr, &qd);
+                let jf = cf.inverse_jacobian_factors(&tr).apply(&qd);
+                for i in 0..3 {
+                    prop_assert!(rel(jf[i], jv[i], jv.iter().fold(1.0f64, |m, v| m.max(v.abs()))) < 1e-12);
+                }
                 let want = arm.inverse_velocity(&q, &qd);
                 let s = want.iter().fold(1.0f64, |m, v| m.max(v.abs()));
                 for i in 0..3 {

@@ -40,3 +40,16 @@ fn query_speed() {
         rep.evaluations
     );
 }
+
+#[test]
+#[ignore = "timing; run in release"]
+fn constants_speed() {
+    let arm = arm();
+    let t = std::time::Instant::now();
+    let k = deform::WorkspaceConstants::compute(&arm, deform::constants::DEFAULT_TOLERANCE);
+    eprintln!(
+        "workspace constants: {:?} ({} box evaluations + the M^-1 table)",
+        t.elapsed(),
+        k.box_evaluations
+    );
+}
