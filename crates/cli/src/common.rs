@@ -99,3 +99,43 @@ pub fn fmt_num(v: f64, prec: usize) -> String {
         format!("{v:.prec$}")
     }
 }
+
+/// Parses one finite number, e.g. `--time 1.0`; NaN and infinities are refused by name.
+pub fn parse_number(flag: &str, text: &str) -> Result<f64, CliError> {
+    let t = text.trim();
+    let v: f64 = t.parse().map_err(|_| {
+        CliError::input(format!(
+            "{flag}: `{text}` is not a number; give one number, e.g. {flag} 1.0"
+        ))
+    })?;
+    if !v.is_finite() {
+        return Err(CliError::input(format!(
+            "{flag} is `{text}`; give a finite number"
+        )));
+    }
+    Ok(v)
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so a
+/// reader never sees a partial file and a failure leaves any previous file intact.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| std::io::Error::other("the path names no file"))?;
+    let tmp = dir.join(format!(".{}.{}.tmp", name.to_string_lossy(), std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}

@@ -6,4 +6,5 @@
 
 pub mod bake;
 pub mod common;
+pub mod deform_cmd;
 pub mod robot_cmd;

@@ -1,0 +1,136 @@
+//! The raw flags of `deform`, as clap sees them. Numbers stay strings here: they are parsed
+//! and validated into a [`super::config::DeformConfig`] so that every bad value (NaN, a
+//! wrong count, a negative d_bar) gets the same one-line message and exit code 2.
+
+use clap::{Parser, ValueEnum};
+use std::path::PathBuf;
+
+/// What `--help` prints after the flags: exit codes and a worked example.
+pub const AFTER_HELP: &str = "\
+Example (SPEC §4's paper-deform query: the nominal start at rest, a moved and turned goal):
+  deform --library trajectories/planar3.lib \\
+         --goal=-0.23,0.56,0.64,-0.53,0.66,0.03 --time 1.0 --disturbance 0.01
+  deform --library trajectories/planar3.lib --goal=-0.23,0.56,0.64,-0.53,0.66,0.03 \\
+         --simulate --plot fig4.svg --emit motion.csv --rate 500
+  deform --library trajectories/planar3.lib --goal=-0.23,0.56,0.64,-0.53,0.66,0.03 --json
+
+States are task-space (x, y, phi, xdot, ydot, phidot) in m, m, rad, m/s, m/s, rad/s.
+Write a list that starts with a minus sign as --goal=-0.23,... or quote it.
+
+Output: a header (robot, library, chosen entry and its distance, deformation size, grid),
+one row per interval of the superimposed grid (optimal nodes + K deformation knots) with the
+bounds on |qdot_d|, |qddot_d|, |e|, |edot|, the paper's scalar torque bound (34), the sound
+per-joint torque bounds tau_i,bound and the smallest margin to tau_max; the last line is the
+verdict with the binding joint and interval. --json prints the same as one JSON document.
+
+Exit codes:
+  0  feasible: every torque bound within its limit and q2 proven inside the workspace
+  1  internal error; with --simulate also when a simulation exceeded its sound bound (a bug)
+  2  bad input: flags, robot file, library file, a goal outside the reachable set or the
+     workspace (one line on stderr naming the problem and the fix, nothing written)
+  3  infeasible (a torque bound above its limit, or q2 not proven inside the workspace);
+     --emit then writes nothing unless --force";
+
+/// Which torque bound decides the verdict.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BoundArg {
+    /// The paper's scalar bound (34) with global constants, against every joint's limit
+    /// (on this robot about five orders of magnitude above the real torque).
+    Paper,
+    /// The per-joint sound interval bound (SPEC §5).
+    Sound,
+}
+
+/// Deform a stored optimal trajectory to new boundary states (Laplacian trajectory editing)
+/// and check, soundly, that the torques stay within their limits under a bounded disturbance.
+///
+/// Picks the library entry nearest to the goal (or --entry), retargets it to the goal (and
+/// --start) in motion time --time, bounds the deformed motion on every interval of the
+/// superimposed grid and prints the bounds and the verdict.
+#[derive(Debug, Parser)]
+#[command(name = "deform", version, about, after_help = AFTER_HELP)]
+pub struct DeformArgs {
+    /// Trajectory library baked by `ocp-bake` for the same robot.
+    #[arg(long, value_name = "LIB", default_value = "trajectories/planar3.lib")]
+    pub library: PathBuf,
+    /// Robot description file (SPEC §1 as TOML); must be the robot the library was baked for.
+    #[arg(long, value_name = "FILE", default_value = "configs/planar3.toml")]
+    pub robot: PathBuf,
+    /// New end state x,y,phi,vx,vy,omega (m, m, rad, m/s, m/s, rad/s).
+    #[arg(long, value_name = "X,Y,PHI,VX,VY,OMEGA", allow_hyphen_values = true)]
+    pub goal: String,
+    /// New start state x,y,phi,vx,vy,omega [default: the entry's start, time-scaled].
+    #[arg(long, value_name = "X,Y,PHI,VX,VY,OMEGA", allow_hyphen_values = true)]
+    pub start: Option<String>,
+    /// Motion time t_h (s, > 0) [default: the entry's tf]. Other than tf, the stored motion
+    /// is first rescaled in time (velocities times tf/t_h, accelerations times (tf/t_h)^2).
+    #[arg(long = "time", value_name = "T_H", allow_hyphen_values = true)]
+    pub time: Option<String>,
+    /// K, the number of equal deformation segments of the superimposed grid (1..=65536);
+    /// more segments give tighter bounds.
+    #[arg(long, value_name = "K", default_value = "16", allow_hyphen_values = true)]
+    pub segments: String,
+    /// PD position gains kp1,kp2,kp3 (1/s^2, each > 0).
+    #[arg(
+        long,
+        value_name = "A,B,C",
+        default_value = "1369,1089,841",
+        allow_hyphen_values = true
+    )]
+    pub kp: String,
+    /// PD velocity gains kv1,kv2,kv3 (1/s, each > 0); kv = 2 sqrt(kp) is critically damped.
+    #[arg(
+        long,
+        value_name = "A,B,C",
+        default_value = "74,66,58",
+        allow_hyphen_values = true
+    )]
+    pub kv: String,
+    /// d_bar: bound on every component of the disturbance torque (N m, >= 0).
+    #[arg(
+        long,
+        value_name = "D_BAR",
+        default_value = "0.01",
+        allow_hyphen_values = true
+    )]
+    pub disturbance: String,
+    /// Which bound decides the verdict; both are always computed and printed.
+    #[arg(long, value_enum, value_name = "KIND", default_value = "sound")]
+    pub bound: BoundArg,
+    /// Deform this entry instead of the nearest one: its name, or its 0-based index in the
+    /// library (`ocp-bake info LIB` lists both).
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub entry: Option<String>,
+    /// Print one JSON document (the report plus the header fields) instead of tables.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the deformed motion as a joint trajectory a controller can play: t, q, qdot,
+    /// qddot and the feed-forward torque (inverse dynamics), as CSV (.csv) or JSON (.json) by
+    /// the extension; only when the verdict is feasible unless --force. Written through a
+    /// temporary file and a rename.
+    #[arg(long, value_name = "FILE")]
+    pub emit: Option<PathBuf>,
+    /// Sample rate of --emit (Hz, > 0): rows at t = k / HZ for k = 0, 1, ... up to t_h, plus a
+    /// last row at t_h when t_h is not a multiple of 1/HZ.
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value = "100",
+        requires = "emit",
+        allow_hyphen_values = true
+    )]
+    pub rate: String,
+    /// With --emit, write the trajectory even when the verdict is infeasible.
+    #[arg(long, requires = "emit")]
+    pub force: bool,
+    /// Run the closed-loop simulator (RK4, 0.5 ms) on the deformed motion under sim's standard
+    /// disturbance set at d_bar plus one worst-torque disturbance per joint and grid interval,
+    /// and print per interval and joint the largest simulated |tau_i| beside its sound bound.
+    /// A simulated torque above its bound is a VIOLATION (exit 1: the bound is wrong).
+    #[arg(long)]
+    pub simulate: bool,
+    /// Draw the paper's Fig. 4/5 as SVG: per-interval bounds as steps (log torque axis), the
+    /// limits, the optimal and the deformation grid, and with --simulate the simulated torques.
+    #[arg(long, value_name = "OUT.svg")]
+    pub plot: Option<PathBuf>,
+}

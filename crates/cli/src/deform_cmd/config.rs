@@ -1,0 +1,226 @@
+//! The validated configuration of one `deform` run: every raw flag parsed and checked before
+//! any file is read or any bound computed (as ripgrep does), so a typo fails in a
+//! millisecond with one line naming the flag.
+
+use super::args::{BoundArg, DeformArgs};
+use crate::bake::output::ensure_writable;
+use crate::common::{CliError, parse_number, parse_numbers};
+use deform::{BoundKind, Gains, Settings};
+use library::BoundaryState;
+use std::path::{Path, PathBuf};
+
+/// Largest K accepted (the deform crate's own limit).
+pub const MAX_SEGMENTS: usize = 1 << 16;
+/// Largest number of rows --emit writes (a guard against a mistyped --rate filling the disk).
+pub const MAX_EMIT_ROWS: f64 = 10_000_000.0;
+
+/// Which entry of the library to deform.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EntryChoice {
+    /// The nearest solved entry by [`deform::nearest_entry`].
+    Nearest,
+    /// By name, or by 0-based index when no entry has that name and it is a number.
+    Named(String),
+}
+
+/// File format of --emit, from the file's extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EmitFormat {
+    /// Comma-separated values with a header row.
+    Csv,
+    /// One JSON document.
+    Json,
+}
+
+/// The --emit request.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EmitConfig {
+    /// Output file.
+    pub path: PathBuf,
+    /// Its format.
+    pub format: EmitFormat,
+    /// Sample rate (Hz).
+    pub rate: f64,
+    /// Write even when infeasible.
+    pub force: bool,
+}
+
+/// Everything a run needs, typed and validated.
+#[derive(Debug, Clone)]
+pub struct DeformConfig {
+    /// Robot file.
+    pub robot: PathBuf,
+    /// Library file.
+    pub library: PathBuf,
+    /// New end state.
+    pub goal: BoundaryState,
+    /// New start state, if given.
+    pub start: Option<BoundaryState>,
+    /// Motion time t_h, if given (else the entry's tf).
+    pub motion_time: Option<f64>,
+    /// Checker settings (K, gains, d_bar, bound kind; the rest at deform's defaults).
+    pub settings: Settings,
+    /// Entry selection.
+    pub entry: EntryChoice,
+    /// JSON output.
+    pub json: bool,
+    /// --emit, if asked for.
+    pub emit: Option<EmitConfig>,
+    /// --simulate.
+    pub simulate: bool,
+    /// --plot file, if asked for.
+    pub plot: Option<PathBuf>,
+}
+
+/// Three gains, each finite and > 0.
+fn parse_gains(flag: &str, text: &str) -> Result<[f64; 3], CliError> {
+    let g = parse_numbers::<3>(flag, text)?;
+    if let Some(i) = (0..3).find(|&i| !(g[i] > 0.0)) {
+        return Err(CliError::input(format!(
+            "{flag}: gain {} is {}; every gain must be > 0 (the error dynamics are unstable otherwise), \
+             e.g. {flag} {}",
+            i + 1,
+            g[i],
+            if flag == "--kp" {
+                "1369,1089,841"
+            } else {
+                "74,66,58"
+            }
+        )));
+    }
+    Ok(g)
+}
+
+/// The extension of an output path, lower case.
+fn extension(path: &Path) -> Option<String> {
+    path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase())
+}
+
+impl DeformConfig {
+    /// Parses and validates the raw flags. Touches the file system only to check that the
+    /// output folders of --emit and --plot are writable.
+    pub fn from_args(a: &DeformArgs) -> Result<Self, CliError> {
+        let goal = parse_numbers::<6>("--goal", &a.goal)?;
+        let start = a
+            .start
+            .as_deref()
+            .map(|s| parse_numbers::<6>("--start", s))
+            .transpose()?;
+        let motion_time = match a.time.as_deref() {
+            None => None,
+            Some(t) => {
+                let v = parse_number("--time", t)?;
+                if !(v > 0.0) {
+                    return Err(CliError::input(format!(
+                        "--time {t}: the motion time t_h must be > 0 s; give a positive duration, e.g. --time 1.0"
+                    )));
+                }
+                Some(v)
+            }
+        };
+        let segments: usize = match a.segments.trim().parse::<i64>() {
+            Ok(k) if k >= 1 && k as usize <= MAX_SEGMENTS => k as usize,
+            Ok(k) => {
+                return Err(CliError::input(format!(
+                    "--segments {k}: K must lie in 1..={MAX_SEGMENTS}; give a positive count, e.g. --segments 16"
+                )));
+            }
+            Err(_) => {
+                return Err(CliError::input(format!(
+                    "--segments: `{}` is not a whole number; give K in 1..={MAX_SEGMENTS}, e.g. --segments 16",
+                    a.segments
+                )));
+            }
+        };
+        let kp = parse_gains("--kp", &a.kp)?;
+        let kv = parse_gains("--kv", &a.kv)?;
+        let d_bar = parse_number("--disturbance", &a.disturbance)?;
+        if !(d_bar >= 0.0) {
+            return Err(CliError::input(format!(
+                "--disturbance {}: d_bar bounds |tau_d,i| and must be >= 0 N m; give e.g. --disturbance 0.01 (or 0)",
+                a.disturbance
+            )));
+        }
+        let bound_kind = match a.bound {
+            BoundArg::Paper => BoundKind::Paper,
+            BoundArg::Sound => BoundKind::Sound,
+        };
+        let entry = match a.entry.as_deref().map(str::trim) {
+            None => EntryChoice::Nearest,
+            Some("") => {
+                return Err(CliError::input(
+                    "--entry is empty; give an entry name or index (`ocp-bake info LIB` lists them)",
+                ));
+            }
+            Some(s) => EntryChoice::Named(s.to_string()),
+        };
+        let emit = match &a.emit {
+            None => None,
+            Some(path) => {
+                let format = match extension(path).as_deref() {
+                    Some("csv") => EmitFormat::Csv,
+                    Some("json") => EmitFormat::Json,
+                    _ => {
+                        return Err(CliError::input(format!(
+                            "--emit {}: the format comes from the extension; name the file *.csv or *.json",
+                            path.display()
+                        )));
+                    }
+                };
+                let rate = parse_number("--rate", &a.rate)?;
+                if !(rate > 0.0) {
+                    return Err(CliError::input(format!(
+                        "--rate {}: the sample rate must be > 0 Hz; give e.g. --rate 100",
+                        a.rate
+                    )));
+                }
+                ensure_writable(path, "--emit")?;
+                Some(EmitConfig {
+                    path: path.clone(),
+                    format,
+                    rate,
+                    force: a.force,
+                })
+            }
+        };
+        if let Some(p) = &a.plot {
+            if extension(p).as_deref() != Some("svg") {
+                return Err(CliError::input(format!(
+                    "--plot {}: the plot is SVG; name the file *.svg",
+                    p.display()
+                )));
+            }
+            ensure_writable(p, "--plot")?;
+        }
+        let settings = Settings::default()
+            .segments(segments)
+            .gains(Gains { kp, kv })
+            .d_bar(d_bar)
+            .bound_kind(bound_kind);
+        Ok(Self {
+            robot: a.robot.clone(),
+            library: a.library.clone(),
+            goal,
+            start,
+            motion_time,
+            settings,
+            entry,
+            json: a.json,
+            emit,
+            simulate: a.simulate,
+            plot: a.plot.clone(),
+        })
+    }
+
+    /// The deformation goal of this run.
+    pub fn goal(&self) -> deform::Goal {
+        let mut g = deform::Goal::to_end(self.goal);
+        if let Some(s) = self.start {
+            g = g.with_start(s);
+        }
+        if let Some(t) = self.motion_time {
+            g = g.with_motion_time(t);
+        }
+        g
+    }
+}

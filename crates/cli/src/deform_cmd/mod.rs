@@ -1,0 +1,120 @@
+//! `deform`: the online stage. Deforms the library entry nearest to a goal and prints the
+//! feasibility check of the deform crate as a table or JSON, optionally with a closed-loop
+//! simulation ([`simulate`]), a plot ([`plot`]) and the joint trajectory for a controller
+//! ([`emit`]).
+//!
+//! The flow: [`args`] (raw flags) -> [`config`] (typed, validated before any work) ->
+//! [`query`] (robot, library, entry, check) -> outputs ([`text`], [`json`]) and the exit code
+//! (0 feasible, 3 infeasible, 2 bad input, 1 internal error or a simulated violation).
+
+// `!(a <= b)` is deliberate: it is true for NaN, so a NaN never passes a check.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+pub mod args;
+pub mod config;
+pub mod emit;
+pub mod json;
+pub mod plot;
+pub mod query;
+pub mod simulate;
+pub mod text;
+
+use crate::common::{CliError, EXIT_INFEASIBLE, EXIT_INTERNAL, EXIT_OK};
+use args::DeformArgs;
+use config::DeformConfig;
+use deform::JointSampler;
+
+/// Runs `deform` and returns its exit code.
+pub fn run(args: &DeformArgs) -> Result<i32, CliError> {
+    let cfg = DeformConfig::from_args(args)?;
+    let q = query::run_query(&cfg)?;
+    let deformed = q.deformed(&cfg)?;
+
+    let simulation = if cfg.simulate && q.report.kinematic_ok {
+        Some(simulate::run(&q, &deformed)?)
+    } else {
+        None
+    };
+    let sim_skipped = (cfg.simulate && simulation.is_none()).then(|| {
+        "skipped: the motion is not proven inside the workspace, so it may have no joint trajectory"
+            .to_string()
+    });
+
+    if let Some(p) = &cfg.plot {
+        plot::draw(p, &q, simulation.as_ref())?;
+    }
+
+    let feasible = q.report.feasible;
+    let mut notes: Vec<String> = Vec::new();
+    let emitted = match &cfg.emit {
+        Some(e) if feasible || e.force => {
+            let sampler = JointSampler::new(&q.arm, &deformed);
+            let meta = json::emit_meta(&q, e.rate);
+            let out = emit::write(&q.arm, &sampler, e, &meta, !feasible)?;
+            if !feasible {
+                notes.push(format!(
+                    "deform: warning: wrote {} although the motion is infeasible (--force)",
+                    e.path.display()
+                ));
+            }
+            Some(out)
+        }
+        Some(e) => {
+            notes.push(format!(
+                "deform: not writing {}: the motion is infeasible; pass --force to write it anyway",
+                e.path.display()
+            ));
+            None
+        }
+        None => None,
+    };
+
+    let violations = simulation.as_ref().map_or(0, |s| s.violations.len());
+    let code = if violations > 0 {
+        EXIT_INTERNAL
+    } else if feasible {
+        EXIT_OK
+    } else {
+        EXIT_INFEASIBLE
+    };
+
+    if cfg.json {
+        let doc = json::document(
+            &q,
+            simulation.as_ref(),
+            sim_skipped.as_deref(),
+            emitted.as_ref(),
+            &cfg,
+            code,
+        )?;
+        println!("{doc}");
+    } else {
+        let mut extra = String::new();
+        if let Some(s) = &simulation {
+            extra.push_str(&simulate::render(s, &q));
+        }
+        if let Some(why) = &sim_skipped {
+            extra.push_str(&format!("\nsimulation {why}\n"));
+        }
+        if let Some(e) = &emitted {
+            extra.push_str(&format!(
+                "emitted {} rows at {} Hz to {} ({})\n",
+                e.rows, e.rate, e.file, e.format
+            ));
+        }
+        if let Some(p) = &cfg.plot {
+            extra.push_str(&format!("plot written to {}\n", p.display()));
+        }
+        print!("{}", text::render(&q, &extra));
+    }
+    for n in &notes {
+        eprintln!("{n}");
+    }
+    if violations > 0 {
+        return Err(CliError::internal(format!(
+            "--simulate: {violations} simulated torque(s) exceed their sound bound (printed as VIOLATION): \
+             the bound is wrong; this is a bug, please report the query"
+        )));
+    }
+    Ok(code)
+}

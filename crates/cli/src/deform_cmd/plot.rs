@@ -1,0 +1,240 @@
+//! `--plot`: the paper's Fig. 4/5 as SVG. One panel per joint over the motion time: the
+//! per-interval torque bounds as steps (the paper's scalar (34) and the joint's sound bound),
+//! the joint's limit, the optimal and the deformation grid as dotted verticals, and with
+//! --simulate the simulated torques. The paper's scalar is orders of magnitude above the rest,
+//! so the torque axis is logarithmic (said in its label and the legend).
+
+use super::query::Query;
+use super::simulate::Simulation;
+use crate::common::{CliError, fmt_num, write_atomic};
+use plotters::prelude::*;
+use std::path::Path;
+
+/// Colours of the series (the default palette is compiled out).
+const PAPER: RGBColor = RGBColor(200, 40, 40);
+const SOUND: RGBColor = RGBColor(30, 90, 200);
+const LIMIT: RGBColor = RGBColor(0, 0, 0);
+const NODES: RGBColor = RGBColor(140, 140, 140);
+const KNOTS: RGBColor = RGBColor(40, 150, 70);
+const SIMULATED: RGBColor = RGBColor(240, 140, 0);
+const NOMINAL: RGBColor = RGBColor(150, 60, 170);
+
+/// Step points of a per-interval value: (t0, v), (t1, v) for each interval.
+fn steps(q: &Query, value: impl Fn(&deform::IntervalReport) -> f64, floor: f64) -> Vec<(f64, f64)> {
+    q.report
+        .intervals
+        .iter()
+        .flat_map(|ir| {
+            let v = value(ir).max(floor);
+            [(ir.t0, v), (ir.t1, v)]
+        })
+        .collect()
+}
+
+/// Draws the figure and writes it to `path` (through a temporary file and a rename).
+pub fn draw(path: &Path, q: &Query, sim: Option<&Simulation>) -> Result<(), CliError> {
+    let mut svg = String::new();
+    draw_into(&mut svg, q, sim)
+        .map_err(|e| CliError::internal(format!("--plot {}: drawing failed: {e}", path.display())))?;
+    write_atomic(path, svg.as_bytes()).map_err(|e| {
+        CliError::input(format!(
+            "--plot {}: cannot write the file ({e}); check the folder's permissions and free space",
+            path.display()
+        ))
+    })
+}
+
+/// One legend line: its label, colour and whether it is dashed (a grid) or solid.
+struct LegendItem {
+    label: String,
+    color: RGBColor,
+    dashed: bool,
+}
+
+/// Renders the figure as SVG text into `svg`.
+fn draw_into(
+    svg: &mut String,
+    q: &Query,
+    sim: Option<&Simulation>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let r = &q.report;
+    let h = &q.header;
+    let t_h = h.query.motion_time;
+    let finite = |v: f64| v.is_finite() && v > 0.0;
+    // the paper scalar's own (log) range
+    let (mut p_lo, mut p_hi) = (f64::INFINITY, 0.0f64);
+    for ir in &r.intervals {
+        if finite(ir.tau_paper) {
+            p_lo = p_lo.min(ir.tau_paper);
+            p_hi = p_hi.max(ir.tau_paper);
+        }
+    }
+    if !(p_hi > 0.0) {
+        (p_lo, p_hi) = (1.0, 10.0);
+    }
+    let p_lo = 10f64.powf((p_lo / 2.0).log10().floor());
+    let p_hi = 10f64.powf((p_hi * 2.0).log10().ceil()).max(p_lo * 10.0);
+
+    let root = SVGBackend::with_string(svg, (1200, 1300)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let verdict = if r.feasible { "FEASIBLE" } else { "INFEASIBLE" };
+    let title = format!(
+        "deform: entry `{}`, t_h = {} s, d_bar = {} N m, K = {}: {verdict} ({})",
+        h.entry.name,
+        fmt_num(t_h, 3),
+        fmt_num(h.query.d_bar, 4),
+        h.grid.segments,
+        super::text::kind_name(r.decided_by)
+    );
+    let (top, rest) = root.split_vertically(40);
+    top.draw(&Text::new(
+        title,
+        (20, 12),
+        ("sans-serif", 20).into_font().color(&BLACK),
+    ))?;
+    let panels = rest.split_evenly((3, 1));
+    for (i, panel) in panels.iter().enumerate() {
+        let (area, legend_area) = panel.split_horizontally(870);
+        let lim = h.robot.tau_max[i];
+        // linear torque axis up to above the limit and every finite bound
+        let mut top_v = lim;
+        for ir in &r.intervals {
+            if ir.tau_sound[i].is_finite() {
+                top_v = top_v.max(ir.tau_sound[i]);
+            }
+        }
+        if let Some(s) = sim {
+            for w in &s.intervals {
+                if w.simulated[i].is_finite() {
+                    top_v = top_v.max(w.simulated[i]);
+                }
+            }
+        }
+        let y_hi = top_v * 1.15;
+        let mut chart = ChartBuilder::on(&area)
+            .caption(
+                format!("joint {}: torque bounds per grid interval", i + 1),
+                ("sans-serif", 17),
+            )
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(60)
+            .right_y_label_area_size(70)
+            .build_cartesian_2d(0.0..t_h, 0.0..y_hi)?
+            .set_secondary_coord(0.0..t_h, (p_lo..p_hi).log_scale());
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .light_line_style(RGBColor(238, 238, 238))
+            .bold_line_style(RGBColor(215, 215, 215))
+            .x_desc("t (s)")
+            .y_desc(format!("|tau_{}| (N m)", i + 1))
+            .draw()?;
+        chart
+            .configure_secondary_axes()
+            .y_desc("paper scalar (34) (N m), log axis")
+            .draw()?;
+        let mut legend = Vec::new();
+        // the grids first, so that the bounds are drawn over them
+        for &t in &h.grid.node_times {
+            chart.draw_series(DashedLineSeries::new(
+                vec![(t, 0.0), (t, y_hi)],
+                2,
+                4,
+                NODES.stroke_width(1),
+            ))?;
+        }
+        legend.push(LegendItem {
+            label: format!("optimal nodes (N = {}), dotted", h.grid.optimal_intervals),
+            color: NODES,
+            dashed: true,
+        });
+        for &t in &h.grid.knot_times {
+            chart.draw_series(DashedLineSeries::new(
+                vec![(t, 0.0), (t, y_hi)],
+                6,
+                4,
+                KNOTS.stroke_width(1),
+            ))?;
+        }
+        legend.push(LegendItem {
+            label: format!("deformation knots (K = {}), dashed", h.grid.segments),
+            color: KNOTS,
+            dashed: true,
+        });
+        chart.draw_secondary_series(LineSeries::new(
+            steps(q, |ir| ir.tau_paper, p_lo),
+            PAPER.stroke_width(2),
+        ))?;
+        legend.push(LegendItem {
+            label: "paper scalar bound (34) (right, log axis)".into(),
+            color: PAPER,
+            dashed: false,
+        });
+        chart.draw_series(LineSeries::new(
+            steps(
+                q,
+                |ir| {
+                    if ir.tau_sound[i].is_finite() {
+                        ir.tau_sound[i]
+                    } else {
+                        y_hi
+                    }
+                },
+                0.0,
+            ),
+            SOUND.stroke_width(2),
+        ))?;
+        legend.push(LegendItem {
+            label: format!("sound bound tau_{},bound", i + 1),
+            color: SOUND,
+            dashed: false,
+        });
+        chart.draw_series(LineSeries::new(
+            vec![(0.0, lim), (t_h, lim)],
+            LIMIT.stroke_width(2),
+        ))?;
+        legend.push(LegendItem {
+            label: format!("tau_max,{} = {} N m", i + 1, fmt_num(lim, 3)),
+            color: LIMIT,
+            dashed: false,
+        });
+        if let Some(s) = sim {
+            chart.draw_series(LineSeries::new(
+                s.t.iter().zip(&s.envelope).map(|(&t, v)| (t, v[i])),
+                SIMULATED.stroke_width(2),
+            ))?;
+            legend.push(LegendItem {
+                label: format!("simulated max |tau_{}| ({} disturbances)", i + 1, s.models),
+                color: SIMULATED,
+                dashed: false,
+            });
+            if !s.nominal.is_empty() {
+                chart.draw_series(LineSeries::new(
+                    s.t.iter().zip(&s.nominal).map(|(&t, v)| (t, v[i].abs())),
+                    NOMINAL.stroke_width(1),
+                ))?;
+                legend.push(LegendItem {
+                    label: format!("simulated |tau_{}|, no disturbance", i + 1),
+                    color: NOMINAL,
+                    dashed: false,
+                });
+            }
+        }
+        let font = ("sans-serif", 13).into_font().color(&BLACK);
+        for (k, item) in legend.iter().enumerate() {
+            let y = 50 + 22 * k as i32;
+            let style = item.color.stroke_width(2);
+            if item.dashed {
+                for x in (8..34).step_by(8) {
+                    legend_area.draw(&PathElement::new(vec![(x, y), (x + 4, y)], style))?;
+                }
+            } else {
+                legend_area.draw(&PathElement::new(vec![(8, y), (34, y)], style))?;
+            }
+            legend_area.draw(&Text::new(item.label.clone(), (42, y - 7), font.clone()))?;
+        }
+    }
+    root.present()?;
+    Ok(())
+}

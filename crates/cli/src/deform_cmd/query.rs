@@ -1,0 +1,377 @@
+//! One query: load the robot and the library, choose the entry, deform it and check it; and
+//! the header facts (entry, distance, deformation size, grid) both outputs print.
+
+use super::config::{DeformConfig, EntryChoice};
+use crate::common::{CliError, load_robot};
+use deform::{BoundKind, Boundary, DeformError, EntryMetric, Report, StoredTrajectory};
+use library::{BoundaryState, EntryStatus, Library, Problem, robot_fingerprint};
+use robot::{IkError, Planar3};
+use serde::Serialize;
+
+/// The robot as the header reports it.
+#[derive(Debug, Clone, Serialize)]
+pub struct RobotInfo {
+    /// Robot name.
+    pub name: String,
+    /// Its file.
+    pub file: String,
+    /// Torque limits tau_max,i (N m).
+    pub tau_max: [f64; 3],
+    /// Workspace of the elbow [q2_min, q2_max] (rad).
+    pub q2_range: [f64; 2],
+}
+
+/// The library as the header reports it.
+#[derive(Debug, Clone, Serialize)]
+pub struct LibraryInfo {
+    /// Its file.
+    pub file: String,
+    /// Number of entries.
+    pub entries: usize,
+    /// Number of solved entries (the ones that can be deformed).
+    pub solved: usize,
+}
+
+/// The chosen entry.
+#[derive(Debug, Clone, Serialize)]
+pub struct EntryInfo {
+    /// 0-based index in the library.
+    pub index: usize,
+    /// Its name.
+    pub name: String,
+    /// `nearest` (chosen by [`deform::nearest_entry`]) or `flag` (by --entry).
+    pub selected_by: &'static str,
+    /// Scaled distance of its boundary states to the query's (m): the square root of
+    /// [`EntryMetric::distance_squared`] of the end states, plus of the start states when
+    /// --start is given.
+    pub distance: f64,
+    /// The weights of that distance.
+    pub metric: EntryMetric,
+    /// The problem the entry solved.
+    pub problem: Problem,
+}
+
+/// The query as run.
+#[derive(Debug, Clone, Serialize)]
+pub struct QueryInfo {
+    /// Start state the deformation meets (x, y, phi, xdot, ydot, phidot).
+    pub start: BoundaryState,
+    /// End state it meets.
+    pub end: BoundaryState,
+    /// Whether the start came from --start (else from the entry, time-scaled).
+    pub start_given: bool,
+    /// Motion time t_h (s).
+    pub motion_time: f64,
+    /// K.
+    pub segments: usize,
+    /// PD gains.
+    pub gains: deform::Gains,
+    /// d_bar (N m).
+    pub d_bar: f64,
+    /// Which bound decides.
+    pub bound: BoundKind,
+}
+
+/// How large the deformation is.
+#[derive(Debug, Clone, Serialize)]
+pub struct DeformationInfo {
+    /// Time-scale factor r = tf / t_h.
+    pub time_scale: f64,
+    /// New start minus the time-scaled stored start (m, m, rad, m/s, m/s, rad/s).
+    pub start_delta: BoundaryState,
+    /// New end minus the time-scaled stored end.
+    pub end_delta: BoundaryState,
+    /// Per component, max |control point| of the deviation cubic: a bound on |delta(t)|
+    /// over the motion (the Bernstein hull).
+    pub max_deviation: [f64; 3],
+    /// Bernstein control points a0..a3 of the deviation per component (paper (8)).
+    pub control_points: [[f64; 4]; 3],
+}
+
+/// The superimposed grid (Fig. 3).
+#[derive(Debug, Clone, Serialize)]
+pub struct GridInfo {
+    /// Intervals of the superimposed grid.
+    pub intervals: usize,
+    /// K deformation segments.
+    pub segments: usize,
+    /// N intervals of the optimal grid.
+    pub optimal_intervals: usize,
+    /// N + 1 optimal nodes.
+    pub optimal_nodes: usize,
+    /// The optimal nodes scaled to the motion time, tau_j = t_j t_h / tf (s).
+    pub node_times: Vec<f64>,
+    /// The deformation knots k t_h / K (s).
+    pub knot_times: Vec<f64>,
+}
+
+/// Everything the header says.
+#[derive(Debug, Clone, Serialize)]
+pub struct Header {
+    /// Robot.
+    pub robot: RobotInfo,
+    /// Library.
+    pub library: LibraryInfo,
+    /// Chosen entry.
+    pub entry: EntryInfo,
+    /// Query.
+    pub query: QueryInfo,
+    /// Deformation size.
+    pub deformation: DeformationInfo,
+    /// Grid.
+    pub grid: GridInfo,
+}
+
+/// A loaded, checked query: what the outputs, the simulation, the plot and --emit work on.
+pub struct Query {
+    /// The robot.
+    pub arm: Planar3,
+    /// The chosen entry prepared for deformation.
+    pub stored: StoredTrajectory,
+    /// The checker.
+    pub checker: deform::Checker,
+    /// The check's answer.
+    pub report: Report,
+    /// Header facts.
+    pub header: Header,
+}
+
+/// The flag a boundary refers to.
+fn flag_of(which: Boundary) -> &'static str {
+    match which {
+        Boundary::Start => "--start",
+        Boundary::End => "--goal",
+    }
+}
+
+/// One line for a boundary pose inverse kinematics refuses: unreachable and outside the
+/// workspace are different problems with different fixes.
+pub fn pose_message(which: Boundary, pose: &[f64; 3], err: &IkError) -> String {
+    let flag = flag_of(which);
+    let p = format!("({:.4} m, {:.4} m, {:.4} rad)", pose[0], pose[1], pose[2]);
+    match err {
+        IkError::Unreachable {
+            wrist_distance,
+            min_reach,
+            max_reach,
+        } => format!(
+            "{flag}: the {which} pose {p} is outside the reachable set: its wrist point (tip minus the last \
+             link along phi) is {wrist_distance:.4} m from the base but the arm reaches only \
+             [{min_reach:.4}, {max_reach:.4}] m; move the position or change phi"
+        ),
+        IkError::OutsideWorkspace { q2, q2_min, q2_max } => format!(
+            "{flag}: the {which} pose {p} is reachable but outside the workspace: it needs the elbow at \
+             q2 = {q2:.4} rad, outside [{q2_min:.4}, {q2_max:.4}] rad; pick a pose that bends the elbow less \
+             (or more)"
+        ),
+    }
+}
+
+/// Maps the deform crate's errors to one-line input errors.
+pub fn deform_error(e: DeformError, entry: &str) -> CliError {
+    match e {
+        DeformError::GoalOutsideWorkspace { which, pose, source } => {
+            CliError::input(pose_message(which, &pose, &source))
+        }
+        DeformError::GoalNotFinite { which, .. } => CliError::input(format!(
+            "{}: the {which} state has a component that is not a finite number; give finite numbers",
+            flag_of(which)
+        )),
+        DeformError::InvalidMotionTime(t) => CliError::input(format!(
+            "--time {t}: the motion time t_h must be a finite number > 0 s (and longer than the stored \
+             motion's node spacing allows); give e.g. --time 1.0"
+        )),
+        DeformError::FailedEntry { name, reason } => CliError::input(format!(
+            "entry `{name}` has no trajectory to deform ({reason}); pick a solved entry (`ocp-bake info LIB` lists them)"
+        )),
+        DeformError::BadSetting { name, value, problem } => {
+            CliError::input(format!("setting {name} = {value}: {problem}; fix the flag"))
+        }
+        other @ (DeformError::BadTrajectory(_)
+        | DeformError::SummaryMismatch { .. }
+        | DeformError::StoredUnreachable { .. }) => CliError::input(format!(
+            "library entry `{entry}` is malformed: {other}; re-bake the library with ocp-bake"
+        )),
+    }
+}
+
+/// The library, refusing one of another robot and one with nothing to deform.
+pub fn load_library(cfg: &DeformConfig, arm: &Planar3) -> Result<Library, CliError> {
+    let lib = library::read_for_robot(&cfg.library, &robot_fingerprint(arm), &arm.name)
+        .map_err(|e| CliError::input(e.to_string()))?;
+    let path = cfg.library.display();
+    if lib.entries.is_empty() {
+        return Err(CliError::input(format!(
+            "{path}: the library has no entries; bake one with `ocp-bake --config configs/library.toml --out {path}`"
+        )));
+    }
+    if !lib.entries.iter().any(is_solved) {
+        return Err(CliError::input(format!(
+            "{path}: none of the library's {} entries is solved (see `ocp-bake info {path}`); re-bake it, \
+             e.g. with a larger [solver] max_iter",
+            lib.entries.len()
+        )));
+    }
+    Ok(lib)
+}
+
+/// Whether an entry can be deformed.
+fn is_solved(e: &library::Entry) -> bool {
+    matches!(e.status, EntryStatus::Solved) && e.trajectory.is_some()
+}
+
+/// The entry to deform: by --entry (name first, then index), else the nearest solved one.
+fn select(cfg: &DeformConfig, lib: &Library) -> Result<(usize, &'static str), CliError> {
+    let path = cfg.library.display();
+    let idx = match &cfg.entry {
+        EntryChoice::Nearest => {
+            let i = deform::nearest_entry(&lib.entries, &cfg.goal, cfg.start.as_ref()).ok_or_else(|| {
+                CliError::input(format!("{path}: no solved entry to deform; re-bake the library"))
+            })?;
+            return Ok((i, "nearest"));
+        }
+        EntryChoice::Named(name) => match lib.entries.iter().position(|e| &e.name == name) {
+            Some(i) => i,
+            None => match name.parse::<usize>() {
+                Ok(i) if i < lib.entries.len() => i,
+                Ok(i) => {
+                    return Err(CliError::input(format!(
+                        "--entry {i}: the library has {} entries (indices 0..={}); pick an index or a name from \
+                         `ocp-bake info {path}`",
+                        lib.entries.len(),
+                        lib.entries.len() - 1
+                    )));
+                }
+                Err(_) => {
+                    return Err(CliError::input(format!(
+                        "--entry {name}: no entry has this name; pick one from `ocp-bake info {path}`"
+                    )));
+                }
+            },
+        },
+    };
+    let e = &lib.entries[idx];
+    if let EntryStatus::Failed { reason } = &e.status {
+        return Err(CliError::input(format!(
+            "--entry {}: entry `{}` failed to solve ({reason}); pick a solved entry from `ocp-bake info {path}`",
+            idx, e.name
+        )));
+    }
+    Ok((idx, "flag"))
+}
+
+/// a - b componentwise.
+fn sub6(a: &BoundaryState, b: &BoundaryState) -> BoundaryState {
+    std::array::from_fn(|i| a[i] - b[i])
+}
+
+/// Runs the query of `cfg` up to the report (no simulation, plot or file output).
+pub fn run_query(cfg: &DeformConfig) -> Result<Query, CliError> {
+    let arm = load_robot(&cfg.robot)?;
+    // the boundary poses first: a goal the arm cannot reach is the user's to fix, whatever the library
+    for (which, state) in [(Boundary::End, Some(cfg.goal)), (Boundary::Start, cfg.start)] {
+        if let Some(s) = state {
+            let pose = [s[0], s[1], s[2]];
+            arm.inverse_kinematics(&pose)
+                .map_err(|e| CliError::input(pose_message(which, &pose, &e)))?;
+        }
+    }
+    let lib = load_library(cfg, &arm)?;
+    let (index, selected_by) = select(cfg, &lib)?;
+    let entry = &lib.entries[index];
+    let stored = StoredTrajectory::from_entry(entry).map_err(|e| deform_error(e, &entry.name))?;
+    let checker =
+        deform::Checker::new(&arm, cfg.settings.clone()).map_err(|e| deform_error(e, &entry.name))?;
+    let goal = cfg.goal();
+    let d = checker
+        .retarget(&stored, &goal)
+        .map_err(|e| deform_error(e, &entry.name))?;
+    let mut report = Report::default();
+    checker.check_deformed(&d, &mut report);
+    if report.intervals.is_empty() {
+        return Err(CliError::internal("the check produced no grid intervals"));
+    }
+
+    let metric = EntryMetric::default();
+    let mut d2 = metric.distance_squared(&entry.problem.end, &cfg.goal);
+    if let Some(s) = &cfg.start {
+        d2 += metric.distance_squared(&entry.problem.start, s);
+    }
+    let r = d.time_scale();
+    let scaled = |s: BoundaryState| -> BoundaryState { [s[0], s[1], s[2], s[3] * r, s[4] * r, s[5] * r] };
+    let cp = d.control_points();
+    let n = stored.intervals();
+    let k = cfg.settings.segments;
+    let t_h = d.motion_time();
+    let header = Header {
+        robot: RobotInfo {
+            name: arm.name.clone(),
+            file: cfg.robot.display().to_string(),
+            tau_max: arm.tau_max,
+            q2_range: [arm.q2_min, arm.q2_max],
+        },
+        library: LibraryInfo {
+            file: cfg.library.display().to_string(),
+            entries: lib.entries.len(),
+            solved: lib.entries.iter().filter(|e| is_solved(e)).count(),
+        },
+        entry: EntryInfo {
+            index,
+            name: entry.name.clone(),
+            selected_by,
+            distance: d2.sqrt(),
+            metric,
+            problem: entry.problem.clone(),
+        },
+        query: QueryInfo {
+            start: d.start(),
+            end: d.end(),
+            start_given: cfg.start.is_some(),
+            motion_time: t_h,
+            segments: k,
+            gains: cfg.settings.gains,
+            d_bar: cfg.settings.d_bar,
+            bound: cfg.settings.bound_kind,
+        },
+        deformation: DeformationInfo {
+            time_scale: r,
+            start_delta: sub6(&d.start(), &scaled(stored.start())),
+            end_delta: sub6(&d.end(), &scaled(stored.end())),
+            max_deviation: cp.map(|c| c.iter().fold(0.0f64, |m, v| m.max(v.abs()))),
+            control_points: cp,
+        },
+        grid: GridInfo {
+            intervals: report.intervals.len(),
+            segments: k,
+            optimal_intervals: n,
+            optimal_nodes: n + 1,
+            node_times: (0..=n).map(|j| d.node_time(j)).collect(),
+            knot_times: (0..=k)
+                .map(|i| if i == k { t_h } else { t_h * i as f64 / k as f64 })
+                .collect(),
+        },
+    };
+    Ok(Query {
+        arm,
+        stored,
+        checker,
+        report,
+        header,
+    })
+}
+
+impl Query {
+    /// The deformed trajectory (cheap to rebuild: the retarget is a closed form).
+    pub fn deformed(&self, cfg: &DeformConfig) -> Result<deform::Deformed<'_>, CliError> {
+        self.checker
+            .retarget(&self.stored, &cfg.goal())
+            .map_err(|e| deform_error(e, &self.header.entry.name))
+    }
+
+    /// Knots of the superimposed grid: every interval's start and the last end.
+    pub fn knots(&self) -> Vec<f64> {
+        let mut k: Vec<f64> = self.report.intervals.iter().map(|i| i.t0).collect();
+        k.push(self.report.intervals.last().map_or(0.0, |i| i.t1));
+        k
+    }
+}

@@ -1,0 +1,314 @@
+//! The readable output: header, one table row per grid interval, the verdict as last line.
+
+use super::query::{Header, Query};
+use crate::common::fmt_num;
+use deform::{BoundKind, Report, Verdict};
+use std::fmt::Write;
+
+/// Joint label, 1-based as in the paper.
+fn joint(i: usize) -> String {
+    format!("joint {}", i + 1)
+}
+
+/// A state component with 4 decimals; rounding residue such as 1e-19 (a solver's zero)
+/// prints as 0.0000, never as -0.0000.
+fn comp(v: f64) -> String {
+    let s = format!("{v:.4}");
+    if s.trim_start_matches('-').bytes().all(|b| b == b'0' || b == b'.') {
+        "0.0000".into()
+    } else {
+        s
+    }
+}
+
+/// A state as `(a, b, c | d, e, f)`: position | velocity.
+fn state(s: &[f64; 6]) -> String {
+    format!(
+        "({}, {}, {} | {}, {}, {})",
+        comp(s[0]),
+        comp(s[1]),
+        comp(s[2]),
+        comp(s[3]),
+        comp(s[4]),
+        comp(s[5])
+    )
+}
+
+/// A 3-vector as `(a, b, c)`.
+fn vec3(v: &[f64; 3], prec: usize) -> String {
+    format!(
+        "({}, {}, {})",
+        fmt_num(v[0], prec),
+        fmt_num(v[1], prec),
+        fmt_num(v[2], prec)
+    )
+}
+
+/// Name of a bound kind in prose.
+pub fn kind_name(k: BoundKind) -> &'static str {
+    match k {
+        BoundKind::Sound => "sound per-joint bound",
+        BoundKind::Paper => "paper scalar bound (34)",
+    }
+}
+
+/// The verdict in one line: feasible or not, why, the binding joint and interval, the margin.
+pub fn verdict_line(report: &Report, header: &Header) -> String {
+    let kind = kind_name(report.decided_by);
+    let decide = match report.decided_by {
+        BoundKind::Sound => &report.sound,
+        BoundKind::Paper => &report.paper,
+    };
+    let binding = decide.binding.map(|b| {
+        format!(
+            "{} on interval {} [{:.4}, {:.4}] s: bound {} N m of tau_max {} N m, margin {} N m ({:.1} %)",
+            joint(b.joint),
+            b.interval,
+            b.t0,
+            b.t1,
+            fmt_num(b.bound, 4),
+            fmt_num(b.tau_max, 4),
+            fmt_num(b.margin, 4),
+            100.0 * b.relative_margin
+        )
+    });
+    let binding = binding.unwrap_or_else(|| "no binding interval".into());
+    match report.verdict {
+        Verdict::Feasible => format!("verdict: FEASIBLE ({kind}); binding {binding}"),
+        Verdict::TorqueLimit { .. } => {
+            format!("verdict: INFEASIBLE ({kind}): torque limit exceeded by {binding}")
+        }
+        Verdict::Workspace { interval, certain } => {
+            let ir = &report.intervals[interval.min(report.intervals.len() - 1)];
+            let q2 = header.robot.q2_range;
+            format!(
+                "verdict: INFEASIBLE: q2 {} the workspace [{:.4}, {:.4}] rad on interval {interval} [{:.4}, {:.4}] s{}",
+                if certain { "leaves" } else { "is not proven inside" },
+                q2[0],
+                q2[1],
+                ir.t0,
+                ir.t1,
+                if certain {
+                    " (a point of the motion is outside)"
+                } else {
+                    " (unproven at the bisection depth)"
+                }
+            )
+        }
+    }
+}
+
+/// The header lines.
+pub fn header_text(h: &Header) -> String {
+    let mut s = String::new();
+    let e = &h.entry;
+    let p = &e.problem;
+    let q = &h.query;
+    let d = &h.deformation;
+    let g = &h.grid;
+    let _ = writeln!(
+        s,
+        "robot {} ({}); tau_max {} N m; workspace q2 in [{:.4}, {:.4}] rad",
+        h.robot.name,
+        h.robot.file,
+        vec3(&h.robot.tau_max, 3),
+        h.robot.q2_range[0],
+        h.robot.q2_range[1]
+    );
+    let _ = writeln!(
+        s,
+        "library {} ({} entries, {} solved)",
+        h.library.file, h.library.entries, h.library.solved
+    );
+    let how = if e.selected_by == "nearest" {
+        "nearest to the query"
+    } else {
+        "chosen by --entry"
+    };
+    let _ = writeln!(
+        s,
+        "entry #{} `{}` ({how}; distance {} m, scaled metric d^2 = dx^2 + dy^2 + (L dphi)^2 + T^2 (dvx^2 + dvy^2 + (L domega)^2), \
+         L = {} m/rad, T = {} s, over the end state{})",
+        e.index,
+        e.name,
+        fmt_num(e.distance, 4),
+        e.metric.angle_length,
+        e.metric.time_constant,
+        if q.start_given { " and the start state" } else { "" }
+    );
+    let _ = writeln!(
+        s,
+        "  problem: tf {} s, N = {}, cost {}{}, start {}, end {}",
+        fmt_num(p.tf, 4),
+        p.intervals,
+        crate::bake::spec::cost_name(p.cost),
+        p.time_weight
+            .map(|w| format!(", time weight {w}"))
+            .unwrap_or_default(),
+        state(&p.start),
+        state(&p.end)
+    );
+    let _ = writeln!(
+        s,
+        "query: start {}{}, end {}, t_h {} s (time scale r = tf/t_h = {})",
+        state(&q.start),
+        if q.start_given { "" } else { " (the entry's)" },
+        state(&q.end),
+        fmt_num(q.motion_time, 4),
+        fmt_num(d.time_scale, 4)
+    );
+    let _ = writeln!(
+        s,
+        "deformation: start delta {}, end delta {}, max |delta(t)| <= {} (m, m, rad)",
+        state(&d.start_delta),
+        state(&d.end_delta),
+        vec3(&d.max_deviation, 4)
+    );
+    let _ = writeln!(
+        s,
+        "grid: {} intervals = {} optimal nodes ({} intervals) + K = {} deformation segments",
+        g.intervals, g.optimal_nodes, g.optimal_intervals, g.segments
+    );
+    let _ = writeln!(
+        s,
+        "controller: kp {} 1/s^2, kv {} 1/s; d_bar {} N m; verdict by the {}",
+        vec3(&q.gains.kp, 0),
+        vec3(&q.gains.kv, 0),
+        fmt_num(q.d_bar, 4),
+        kind_name(q.bound)
+    );
+    s
+}
+
+/// The whole text output of a query: header, tracking bounds, the interval table, the per-joint
+/// summary and the verdict line (the simulation table, when run, is printed before the verdict
+/// by the caller passing it as `extra`).
+pub fn render(q: &Query, extra: &str) -> String {
+    let r = &q.report;
+    let h = &q.header;
+    let mut s = header_text(h);
+    let t = &r.tracking;
+    let _ = writeln!(
+        s,
+        "tracking (sound, L1 impulse response): |e| <= {} rad, |edot| <= {} rad/s, |u| <= {} rad/s^2; \
+         paper's (32): |e| <= {}, |edot| <= {}",
+        vec3(&t.e, 3),
+        vec3(&t.edot, 3),
+        vec3(&t.u, 3),
+        vec3(&t.e_paper, 3),
+        vec3(&t.edot_paper, 3)
+    );
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "{:>4} {:>8} {:>8} {:>10} {:>10} {:>10} {:>10} {:>11} {:>10} {:>10} {:>10} {:>13}",
+        "#",
+        "t0",
+        "t1",
+        "|qdot_d|",
+        "|qddot_d|",
+        "|e|",
+        "|edot|",
+        "tau_bound",
+        "tau1,bound",
+        "tau2,bound",
+        "tau3,bound",
+        "margin"
+    );
+    let _ = writeln!(
+        s,
+        "{:>4} {:>8} {:>8} {:>10} {:>10} {:>10} {:>10} {:>11} {:>10} {:>10} {:>10} {:>13}",
+        "",
+        "(s)",
+        "(s)",
+        "(rad/s)",
+        "(rad/s^2)",
+        "(rad)",
+        "(rad/s)",
+        "paper (N m)",
+        "(N m)",
+        "(N m)",
+        "(N m)",
+        "(min, joint)"
+    );
+    let inf = |v: &[f64; 3]| v.iter().fold(0.0f64, |m, x| m.max(*x));
+    for (n, ir) in r.intervals.iter().enumerate() {
+        let (j, rel) = (0..3).fold((0, f64::INFINITY), |(b, m), i| {
+            if ir.relative_margin[i] < m || ir.relative_margin[i].is_nan() {
+                (i, ir.relative_margin[i])
+            } else {
+                (b, m)
+            }
+        });
+        let margin = if rel.is_finite() {
+            format!("{:.1} % j{}", 100.0 * rel, j + 1)
+        } else {
+            format!("unbounded j{}", j + 1)
+        };
+        let tau = |v: f64| {
+            if v.is_finite() {
+                fmt_num(v, 4)
+            } else {
+                "inf".into()
+            }
+        };
+        let _ = writeln!(
+            s,
+            "{:>4} {:>8.4} {:>8.4} {:>10} {:>10} {:>10} {:>10} {:>11} {:>10} {:>10} {:>10} {:>13}{}",
+            n,
+            ir.t0,
+            ir.t1,
+            fmt_num(inf(&ir.qd_local), 3),
+            fmt_num(inf(&ir.qdd_local), 3),
+            fmt_num(inf(&ir.e), 2),
+            fmt_num(inf(&ir.edot), 2),
+            fmt_num(ir.tau_paper, 3),
+            tau(ir.tau_sound[0]),
+            tau(ir.tau_sound[1]),
+            tau(ir.tau_sound[2]),
+            margin,
+            if ir.kinematic_ok {
+                ""
+            } else {
+                "  q2 not proven in the workspace"
+            }
+        );
+    }
+    let _ = writeln!(
+        s,
+        "{:>4} {:>8} {:>8} {:>10} {:>10} {:>10} {:>10} {:>11} {:>10} {:>10} {:>10}",
+        "",
+        "",
+        "",
+        "",
+        "",
+        "",
+        "",
+        "tau_max",
+        fmt_num(h.robot.tau_max[0], 4),
+        fmt_num(h.robot.tau_max[1], 4),
+        fmt_num(h.robot.tau_max[2], 4)
+    );
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "largest bounds over the motion: sound {} N m; paper scalar (34) {} N m ({}); \
+         paper-style per joint {} N m",
+        vec3(&r.sound.max_bound, 4),
+        fmt_num(r.paper.max_bound[0], 4),
+        if r.paper.feasible {
+            "within every limit"
+        } else {
+            "above the smallest limit: the paper's bound alone would reject this motion"
+        },
+        vec3(
+            &r.intervals.iter().fold([0.0f64; 3], |m, i| std::array::from_fn(
+                |k| m[k].max(i.tau_paper_joint[k])
+            )),
+            4
+        )
+    );
+    s.push_str(extra);
+    let _ = writeln!(s, "{}", verdict_line(r, h));
+    s
+}
