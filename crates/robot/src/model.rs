@@ -197,7 +197,9 @@ impl Planar3 {
         let wx = x[0].clone() - phi.cos() * l3;
         let wy = x[1].clone() - phi.sin() * l3;
         let r2 = wx.sqr() + wy.sqr();
-        let c2 = (r2.clone() - (l1 * l1 + l2 * l2)) / (2.0 * l1 * l2);
+        // The constants go through T so that an interval encloses their rounding too.
+        let (t1, t2) = (T::cst(l1), T::cst(l2));
+        let c2 = (r2.clone() - (t1.sqr() + t2.sqr())) / (t1 * t2 * 2.0);
         if !(c2.lo() >= -1.0 && c2.hi() <= 1.0) {
             let d = |v: f64| v.max(0.0).sqrt();
             return Err(IkError::Unreachable {
