@@ -1,0 +1,174 @@
+//! `deform --simulate` and `--plot` on the paper-deform query: the closed-loop simulator never
+//! exceeds the sound bound, and the figure holds the paper's series and is not blank.
+mod deform_util;
+use deform_util::*;
+use std::path::Path;
+use std::process::Command;
+
+#[test]
+fn simulation_never_exceeds_the_sound_bound() {
+    let (out, _) = run_on_library(&[GOAL, "--time", "1.0", "--disturbance", "0.01", "--simulate"], 0);
+    assert!(out.contains("simulation: "), "{out}");
+    assert!(out.contains("violations: 0 "), "{out}");
+    assert!(!out.contains("VIOLATION"), "{out}");
+    for j in 1..=3 {
+        assert!(
+            out.contains(&format!("joint {j}: largest simulated/bound 0.")),
+            "{out}"
+        );
+    }
+    let binding = out
+        .lines()
+        .find(|l| l.starts_with("binding joint"))
+        .expect("binding line");
+    println!("{binding}");
+    assert!(last_line(&out).starts_with("verdict: FEASIBLE"));
+
+    let (out, _) = run_on_library(&[GOAL, "--time", "1.0", "--simulate", "--json"], 0);
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let s = &doc["simulation"];
+    assert!(s["violations"].as_array().unwrap().is_empty());
+    // the standard set plus one worst-torque model per joint and grid interval
+    let n = doc["intervals"].as_array().unwrap().len() as u64;
+    assert!(s["models"].as_u64().unwrap() >= 3 * n + 40, "{}", s["models"]);
+    let ints = s["intervals"].as_array().unwrap();
+    assert_eq!(ints.len() as u64, n);
+    for (si, ir) in ints.iter().zip(doc["intervals"].as_array().unwrap()) {
+        for i in 0..3 {
+            let (sim, bound) = (
+                si["simulated"][i].as_f64().unwrap(),
+                si["bound"][i].as_f64().unwrap(),
+            );
+            assert_eq!(bound, ir["tau_sound"][i].as_f64().unwrap());
+            assert!(sim > 0.0 && sim <= bound, "{si}");
+            assert!((si["ratio"][i].as_f64().unwrap() - sim / bound).abs() < 1e-12);
+        }
+    }
+    for r in s["max_ratio"].as_array().unwrap() {
+        let ratio = r["ratio"].as_f64().unwrap();
+        // sound and not absurdly loose
+        assert!(ratio > 0.5 && ratio <= 1.0, "{r}");
+    }
+}
+
+#[test]
+fn simulation_without_disturbance() {
+    let (out, _) = run_on_library(&[GOAL, "--disturbance", "0", "--simulate", "--json"], 0);
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let s = &doc["simulation"];
+    assert_eq!(s["models"], 1);
+    assert!(s["note"].as_str().unwrap().contains("d_bar = 0"));
+    assert!(s["violations"].as_array().unwrap().is_empty());
+    // no disturbance: no tracking error beyond rounding
+    assert!(
+        s["max_error"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|v| v.as_f64().unwrap() < 1e-9)
+    );
+}
+
+/// An ImageMagick `convert` (PATH may hold a stand-in that only prints).
+fn imagemagick() -> Option<String> {
+    ["magick", "convert", "/usr/bin/convert"]
+        .into_iter()
+        .find_map(|c| {
+            let out = Command::new(c).arg("-version").output().ok()?;
+            String::from_utf8_lossy(&out.stdout)
+                .starts_with("Version: ImageMagick")
+                .then(|| c.to_string())
+        })
+}
+
+/// (pixels, non-white pixels, pixels near `rgb`) of an image, read through a binary PPM.
+fn pixel_counts(convert: &str, png: &Path, rgb: [u8; 3]) -> (usize, usize, usize) {
+    let out = Command::new(convert)
+        .arg(png)
+        .args(["-depth", "8", "ppm:-"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let b = out.stdout;
+    // header: P6 <w> <h> <max> and one whitespace byte
+    let mut fields = Vec::new();
+    let mut i = 0;
+    while fields.len() < 4 {
+        while b[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        let s = i;
+        while !b[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        fields.push(String::from_utf8_lossy(&b[s..i]).to_string());
+    }
+    assert_eq!(fields[0], "P6");
+    assert_eq!(fields[3], "255");
+    let pixels = &b[i + 1..];
+    let (mut n, mut dark, mut near) = (0, 0, 0);
+    for p in pixels.chunks_exact(3) {
+        n += 1;
+        if p.iter().any(|&c| c < 245) {
+            dark += 1;
+        }
+        if (0..3).all(|k| (p[k] as i32 - rgb[k] as i32).abs() < 40) {
+            near += 1;
+        }
+    }
+    (n, dark, near)
+}
+
+#[test]
+fn plot_has_the_series_of_fig_4_and_is_not_blank() {
+    let dir = test_dir("plot");
+    let svg = dir.join("fig4.svg");
+    let (out, _) = run_on_library(&[GOAL, "--simulate", "--plot", svg.to_str().unwrap()], 0);
+    assert!(out.contains("plot written to"), "{out}");
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.len() > 20_000, "a trivial SVG ({} bytes)", text.len());
+    assert!(text.starts_with("<svg"), "{}", &text[..100]);
+    for label in [
+        "paper scalar bound (34) (right, log axis)",
+        "sound bound tau_1,bound",
+        "sound bound tau_2,bound",
+        "sound bound tau_3,bound",
+        "tau_max,1 = 35.000 N m",
+        "tau_max,3 = 1.500 N m",
+        "optimal nodes (N = ",
+        "deformation knots (K = 16)",
+        "simulated max |tau_2|",
+        "joint 3: torque bounds per grid interval",
+        "FEASIBLE",
+    ] {
+        assert!(text.contains(label), "`{label}` missing from the SVG");
+    }
+    // without --simulate there is no simulated series
+    let plain = dir.join("fig5.svg");
+    run_on_library(
+        &[GOAL, "--disturbance", "0", "--plot", plain.to_str().unwrap()],
+        0,
+    );
+    let plain_text = std::fs::read_to_string(&plain).unwrap();
+    assert!(plain_text.contains("sound bound tau_1,bound"));
+    assert!(!plain_text.contains("simulated max"));
+
+    let Some(convert) = imagemagick() else {
+        eprintln!("ImageMagick not found: skipping the PNG check (apt-get install -y imagemagick)");
+        return;
+    };
+    let png = dir.join("fig4.png");
+    let st = Command::new(&convert).arg(&svg).arg(&png).status().unwrap();
+    assert!(st.success() && png.exists());
+    // the sound bound's blue (30, 90, 200) must be drawn, and a real share of the image inked
+    let (n, dark, blue) = pixel_counts(&convert, &png, [30, 90, 200]);
+    println!("{n} pixels, {dark} not white, {blue} sound-bound blue");
+    assert!(
+        dark * 50 > n,
+        "the PNG is (nearly) blank: {dark} of {n} pixels not white"
+    );
+    assert!(
+        blue > 500,
+        "the sound-bound series is missing from the PNG ({blue} blue pixels)"
+    );
+}
