@@ -214,3 +214,26 @@ fn help_teaches_every_flag_exit_codes_and_the_example() {
         assert!(out.contains(needle), "`{needle}` missing from --help:\n{out}");
     }
 }
+
+#[test]
+fn a_motion_that_leaves_the_workspace_is_infeasible_not_an_error() {
+    // the end pose is inside the workspace (q2 = 0.2), but the end velocity points at the base,
+    // so just before the end the motion comes from beyond the arm's reach
+    let goal = "--goal=-0.3,0.7286,1.5708,0.3,-0.63,0";
+    let (out, err) = run_on_library(&[goal, "--simulate"], 3);
+    assert!(!err.contains("panicked"), "{err}");
+    let v = last_line(&out);
+    assert!(
+        v.starts_with("verdict: INFEASIBLE: q2 leaves the workspace"),
+        "{v}"
+    );
+    assert!(
+        out.contains("simulation skipped: the motion is not proven inside the workspace"),
+        "{out}"
+    );
+    let (out, _) = run_on_library(&[goal, "--json", "--simulate"], 3);
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(doc["verdict"]["Workspace"]["certain"], true);
+    assert_eq!(doc["kinematic_ok"], false);
+    assert!(doc["simulation"]["skipped"].is_string());
+}

@@ -6,24 +6,7 @@ use std::path::Path;
 use std::process::Command;
 
 #[test]
-fn simulation_never_exceeds_the_sound_bound() {
-    let (out, _) = run_on_library(&[GOAL, "--time", "1.0", "--disturbance", "0.01", "--simulate"], 0);
-    assert!(out.contains("simulation: "), "{out}");
-    assert!(out.contains("violations: 0 "), "{out}");
-    assert!(!out.contains("VIOLATION"), "{out}");
-    for j in 1..=3 {
-        assert!(
-            out.contains(&format!("joint {j}: largest simulated/bound 0.")),
-            "{out}"
-        );
-    }
-    let binding = out
-        .lines()
-        .find(|l| l.starts_with("binding joint"))
-        .expect("binding line");
-    println!("{binding}");
-    assert!(last_line(&out).starts_with("verdict: FEASIBLE"));
-
+fn simulation_never_exceeds_the_sound_bound_json() {
     let (out, _) = run_on_library(&[GOAL, "--time", "1.0", "--simulate", "--json"], 0);
     let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
     let s = &doc["simulation"];
@@ -120,11 +103,40 @@ fn pixel_counts(convert: &str, png: &Path, rgb: [u8; 3]) -> (usize, usize, usize
 }
 
 #[test]
-fn plot_has_the_series_of_fig_4_and_is_not_blank() {
+fn simulation_text_and_plot_have_the_series_of_fig_4() {
     let dir = test_dir("plot");
     let svg = dir.join("fig4.svg");
-    let (out, _) = run_on_library(&[GOAL, "--simulate", "--plot", svg.to_str().unwrap()], 0);
+    // the text report of --simulate, drawn into the plot as well
+    let (out, _) = run_on_library(
+        &[
+            GOAL,
+            "--time",
+            "1.0",
+            "--disturbance",
+            "0.01",
+            "--simulate",
+            "--plot",
+            svg.to_str().unwrap(),
+        ],
+        0,
+    );
     assert!(out.contains("plot written to"), "{out}");
+    assert!(out.contains("simulation: "), "{out}");
+    assert!(out.contains("violations: 0 "), "{out}");
+    assert!(!out.contains("VIOLATION"), "{out}");
+    for j in 1..=3 {
+        assert!(
+            out.contains(&format!("joint {j}: largest simulated/bound 0.")),
+            "{out}"
+        );
+    }
+    let binding = out
+        .lines()
+        .find(|l| l.starts_with("binding joint"))
+        .expect("binding line");
+    println!("{binding}");
+    assert!(last_line(&out).starts_with("verdict: FEASIBLE"));
+
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.len() > 20_000, "a trivial SVG ({} bytes)", text.len());
     assert!(text.starts_with("<svg"), "{}", &text[..100]);

@@ -15,7 +15,7 @@ Example (SPEC §4's paper-deform query: the nominal start at rest, a moved and t
   deform --library trajectories/planar3.lib --goal=-0.23,0.56,0.64,-0.53,0.66,0.03 --json
 
 States are task-space (x, y, phi, xdot, ydot, phidot) in m, m, rad, m/s, m/s, rad/s.
-Write a list that starts with a minus sign as --goal=-0.23,... or quote it.
+A list may start with a minus sign (--goal -0.23,...); --goal=-0.23,... works too.
 
 Output: a header (robot, library, chosen entry and its distance, deformation size, grid),
 one row per interval of the superimposed grid (optimal nodes + K deformation knots) with the
@@ -129,8 +129,10 @@ pub struct DeformArgs {
     /// A simulated torque above its bound is a VIOLATION (exit 1: the bound is wrong).
     #[arg(long)]
     pub simulate: bool,
-    /// Draw the paper's Fig. 4/5 as SVG: per-interval bounds as steps (log torque axis), the
-    /// limits, the optimal and the deformation grid, and with --simulate the simulated torques.
+    /// Draw the paper's Fig. 4/5 as SVG, one panel per joint: the per-interval sound bound as
+    /// steps with the limit (linear axis) and the paper scalar (34) (right, log axis), the
+    /// optimal and the deformation grid as dotted verticals, and with --simulate the simulated
+    /// torques.
     #[arg(long, value_name = "OUT.svg")]
     pub plot: Option<PathBuf>,
 }

@@ -36,8 +36,7 @@ pub fn run(args: &DeformArgs) -> Result<i32, CliError> {
         None
     };
     let sim_skipped = (cfg.simulate && simulation.is_none()).then(|| {
-        "skipped: the motion is not proven inside the workspace, so it may have no joint trajectory"
-            .to_string()
+        "the motion is not proven inside the workspace, so it may have no joint trajectory".to_string()
     });
 
     if let Some(p) = &cfg.plot {
@@ -94,7 +93,7 @@ pub fn run(args: &DeformArgs) -> Result<i32, CliError> {
             extra.push_str(&simulate::render(s, &q));
         }
         if let Some(why) = &sim_skipped {
-            extra.push_str(&format!("\nsimulation {why}\n"));
+            extra.push_str(&format!("\nsimulation skipped: {why}\n"));
         }
         if let Some(e) = &emitted {
             extra.push_str(&format!(

@@ -2,7 +2,7 @@
 //! per-interval torque bounds as steps (the paper's scalar (34) and the joint's sound bound),
 //! the joint's limit, the optimal and the deformation grid as dotted verticals, and with
 //! --simulate the simulated torques. The paper's scalar is orders of magnitude above the rest,
-//! so the torque axis is logarithmic (said in its label and the legend).
+//! so it has its own logarithmic axis on the right (said in its axis label and the legend).
 
 use super::query::Query;
 use super::simulate::Simulation;
@@ -31,12 +31,27 @@ fn steps(q: &Query, value: impl Fn(&deform::IntervalReport) -> f64, floor: f64) 
         .collect()
 }
 
+/// At most this many points per simulated curve: the record has one per RK4 step (2000 per
+/// second), which only bloats the SVG.
+const MAX_CURVE_POINTS: usize = 600;
+
+/// A curve through (t_k, v_k) thinned to at most [`MAX_CURVE_POINTS`] by keeping, per bin of
+/// consecutive samples, the one with the largest value: peaks (what a bound is compared with)
+/// survive the thinning.
+fn thinned(t: &[f64], v: impl Iterator<Item = f64>) -> Vec<(f64, f64)> {
+    let pts: Vec<(f64, f64)> = t.iter().copied().zip(v).collect();
+    let bin = pts.len().div_ceil(MAX_CURVE_POINTS).max(1);
+    pts.chunks(bin)
+        .map(|c| c.iter().copied().fold(c[0], |m, p| if p.1 > m.1 { p } else { m }))
+        .collect()
+}
+
 /// Draws the figure and writes it to `path` (through a temporary file and a rename).
 pub fn draw(path: &Path, q: &Query, sim: Option<&Simulation>) -> Result<(), CliError> {
     let mut svg = String::new();
     draw_into(&mut svg, q, sim)
         .map_err(|e| CliError::internal(format!("--plot {}: drawing failed: {e}", path.display())))?;
-    write_atomic(path, svg.as_bytes()).map_err(|e| {
+    write_atomic(path, dash_grids(&svg).as_bytes()).map_err(|e| {
         CliError::input(format!(
             "--plot {}: cannot write the file ({e}); check the folder's permissions and free space",
             path.display()
@@ -44,11 +59,19 @@ pub fn draw(path: &Path, q: &Query, sim: Option<&Simulation>) -> Result<(), CliE
     })
 }
 
-/// One legend line: its label, colour and whether it is dashed (a grid) or solid.
+/// One legend line: its label and colour.
 struct LegendItem {
     label: String,
     color: RGBColor,
-    dashed: bool,
+}
+
+/// SVG's stroke pattern for a grid colour: plotters draws a dashed series as one element
+/// per dash (thousands for 3 x 58 verticals), so the grids are drawn solid in colours of
+/// their own and dashed here, natively, in one attribute per line.
+fn dash_grids(svg: &str) -> String {
+    let attr = |c: RGBColor| format!("stroke=\"#{:02X}{:02X}{:02X}\"", c.0, c.1, c.2);
+    svg.replace(&attr(NODES), &format!("{} stroke-dasharray=\"2 4\"", attr(NODES)))
+        .replace(&attr(KNOTS), &format!("{} stroke-dasharray=\"7 4\"", attr(KNOTS)))
 }
 
 /// Renders the figure as SVG text into `svg`.
@@ -137,30 +160,18 @@ fn draw_into(
         let mut legend = Vec::new();
         // the grids first, so that the bounds are drawn over them
         for &t in &h.grid.node_times {
-            chart.draw_series(DashedLineSeries::new(
-                vec![(t, 0.0), (t, y_hi)],
-                2,
-                4,
-                NODES.stroke_width(1),
-            ))?;
+            chart.draw_series(LineSeries::new(vec![(t, 0.0), (t, y_hi)], NODES.stroke_width(1)))?;
         }
         legend.push(LegendItem {
             label: format!("optimal nodes (N = {}), dotted", h.grid.optimal_intervals),
             color: NODES,
-            dashed: true,
         });
         for &t in &h.grid.knot_times {
-            chart.draw_series(DashedLineSeries::new(
-                vec![(t, 0.0), (t, y_hi)],
-                6,
-                4,
-                KNOTS.stroke_width(1),
-            ))?;
+            chart.draw_series(LineSeries::new(vec![(t, 0.0), (t, y_hi)], KNOTS.stroke_width(1)))?;
         }
         legend.push(LegendItem {
             label: format!("deformation knots (K = {}), dashed", h.grid.segments),
             color: KNOTS,
-            dashed: true,
         });
         chart.draw_secondary_series(LineSeries::new(
             steps(q, |ir| ir.tau_paper, p_lo),
@@ -169,7 +180,6 @@ fn draw_into(
         legend.push(LegendItem {
             label: "paper scalar bound (34) (right, log axis)".into(),
             color: PAPER,
-            dashed: false,
         });
         chart.draw_series(LineSeries::new(
             steps(
@@ -188,7 +198,6 @@ fn draw_into(
         legend.push(LegendItem {
             label: format!("sound bound tau_{},bound", i + 1),
             color: SOUND,
-            dashed: false,
         });
         chart.draw_series(LineSeries::new(
             vec![(0.0, lim), (t_h, lim)],
@@ -197,41 +206,35 @@ fn draw_into(
         legend.push(LegendItem {
             label: format!("tau_max,{} = {} N m", i + 1, fmt_num(lim, 3)),
             color: LIMIT,
-            dashed: false,
         });
         if let Some(s) = sim {
             chart.draw_series(LineSeries::new(
-                s.t.iter().zip(&s.envelope).map(|(&t, v)| (t, v[i])),
+                thinned(&s.t, s.envelope.iter().map(|v| v[i])),
                 SIMULATED.stroke_width(2),
             ))?;
             legend.push(LegendItem {
                 label: format!("simulated max |tau_{}| ({} disturbances)", i + 1, s.models),
                 color: SIMULATED,
-                dashed: false,
             });
             if !s.nominal.is_empty() {
                 chart.draw_series(LineSeries::new(
-                    s.t.iter().zip(&s.nominal).map(|(&t, v)| (t, v[i].abs())),
+                    thinned(&s.t, s.nominal.iter().map(|v| v[i].abs())),
                     NOMINAL.stroke_width(1),
                 ))?;
                 legend.push(LegendItem {
                     label: format!("simulated |tau_{}|, no disturbance", i + 1),
                     color: NOMINAL,
-                    dashed: false,
                 });
             }
         }
         let font = ("sans-serif", 13).into_font().color(&BLACK);
         for (k, item) in legend.iter().enumerate() {
             let y = 50 + 22 * k as i32;
-            let style = item.color.stroke_width(2);
-            if item.dashed {
-                for x in (8..34).step_by(8) {
-                    legend_area.draw(&PathElement::new(vec![(x, y), (x + 4, y)], style))?;
-                }
-            } else {
-                legend_area.draw(&PathElement::new(vec![(8, y), (34, y)], style))?;
-            }
+            // the grids' colours are dashed by `dash_grids`, here as in the chart
+            legend_area.draw(&PathElement::new(
+                vec![(8, y), (34, y)],
+                item.color.stroke_width(2),
+            ))?;
             legend_area.draw(&Text::new(item.label.clone(), (42, y - 7), font.clone()))?;
         }
     }

@@ -188,42 +188,11 @@ pub fn run(q: &Query, deformed: &deform::Deformed<'_>) -> Result<Simulation, Cli
             slack[i] = slack[i].max(run.slack[i]);
         }
     }
-    let mut intervals = Vec::with_capacity(ni);
-    let mut violations = Vec::new();
-    let mut max_ratio: [JointRatio; 3] = std::array::from_fn(|joint| JointRatio {
-        joint,
-        interval: 0,
-        ratio: 0.0,
-    });
-    for (n, ir) in r.intervals.iter().enumerate() {
-        let ratio: [f64; 3] = std::array::from_fn(|i| worst[n][i] / ir.tau_sound[i]);
-        for i in 0..3 {
-            if !(worst[n][i] <= ir.tau_sound[i]) {
-                violations.push(Violation {
-                    interval: n,
-                    joint: i,
-                    simulated: worst[n][i],
-                    bound: ir.tau_sound[i],
-                    model: runs[worst_model[n][i]].name.clone(),
-                });
-            }
-            if ratio[i] > max_ratio[i].ratio || ratio[i].is_nan() {
-                max_ratio[i] = JointRatio {
-                    joint: i,
-                    interval: n,
-                    ratio: ratio[i],
-                };
-            }
-        }
-        intervals.push(SimInterval {
-            t0: ir.t0,
-            t1: ir.t1,
-            simulated: worst[n],
-            bound: ir.tau_sound,
-            ratio,
-            model: std::array::from_fn(|i| runs[worst_model[n][i]].name.clone()),
-        });
-    }
+    let models: Vec<[String; 3]> = worst_model
+        .iter()
+        .map(|m| std::array::from_fn(|i| runs[m[i]].name.clone()))
+        .collect();
+    let (intervals, violations, max_ratio) = compare(&r.intervals, &worst, &models);
     let max_simulated = worst
         .iter()
         .fold([0.0f64; 3], |m, w| std::array::from_fn(|i| m[i].max(w[i])));
@@ -249,6 +218,53 @@ pub fn run(q: &Query, deformed: &deform::Deformed<'_>) -> Result<Simulation, Cli
         envelope,
         nominal,
     })
+}
+
+/// Compares the per-interval simulated maxima `worst` (and the models that produced them)
+/// with the sound bounds of `intervals`: the table rows, the violations (a simulated torque
+/// above its bound, or one that is not a number) and each joint's largest ratio.
+pub fn compare(
+    intervals: &[deform::IntervalReport],
+    worst: &[[f64; 3]],
+    models: &[[String; 3]],
+) -> (Vec<SimInterval>, Vec<Violation>, [JointRatio; 3]) {
+    let mut rows = Vec::with_capacity(intervals.len());
+    let mut violations = Vec::new();
+    let mut max_ratio: [JointRatio; 3] = std::array::from_fn(|joint| JointRatio {
+        joint,
+        interval: 0,
+        ratio: 0.0,
+    });
+    for (n, ((ir, w), m)) in intervals.iter().zip(worst).zip(models).enumerate() {
+        let ratio: [f64; 3] = std::array::from_fn(|i| w[i] / ir.tau_sound[i]);
+        for i in 0..3 {
+            if !(w[i] <= ir.tau_sound[i]) {
+                violations.push(Violation {
+                    interval: n,
+                    joint: i,
+                    simulated: w[i],
+                    bound: ir.tau_sound[i],
+                    model: m[i].clone(),
+                });
+            }
+            if ratio[i] > max_ratio[i].ratio || ratio[i].is_nan() {
+                max_ratio[i] = JointRatio {
+                    joint: i,
+                    interval: n,
+                    ratio: ratio[i],
+                };
+            }
+        }
+        rows.push(SimInterval {
+            t0: ir.t0,
+            t1: ir.t1,
+            simulated: *w,
+            bound: ir.tau_sound,
+            ratio,
+            model: m.clone(),
+        });
+    }
+    (rows, violations, max_ratio)
 }
 
 /// The simulation table and its summary, as text.
@@ -339,4 +355,36 @@ fn vec_num(v: &[f64; 3]) -> String {
         fmt_num(v[1], 2),
         fmt_num(v[2], 2)
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_simulated_torque_above_its_bound_is_a_violation() {
+        let ir = |t0: f64, bound: [f64; 3]| deform::IntervalReport {
+            t0,
+            t1: t0 + 0.5,
+            tau_sound: bound,
+            ..Default::default()
+        };
+        let intervals = [ir(0.0, [2.0, 1.0, 0.5]), ir(0.5, [2.0, 1.0, 0.5])];
+        let worst = [[1.0, 0.9, 0.5], [1.5, 1.2, f64::NAN]];
+        let models: Vec<[String; 3]> = (0..2)
+            .map(|n| std::array::from_fn(|i| format!("m{n}{i}")))
+            .collect();
+        let (rows, v, max) = compare(&intervals, &worst, &models);
+        assert_eq!(rows.len(), 2);
+        assert_eq!(rows[0].ratio, [0.5, 0.9, 1.0]);
+        // equal to the bound holds; above it, or NaN, does not
+        let found: Vec<(usize, usize, &str)> = v
+            .iter()
+            .map(|x| (x.interval, x.joint, x.model.as_str()))
+            .collect();
+        assert_eq!(found, vec![(1, 1, "m11"), (1, 2, "m12")]);
+        assert_eq!((max[0].interval, max[0].ratio), (1, 0.75));
+        assert_eq!((max[1].interval, max[1].ratio), (1, 1.2));
+        assert!(max[2].ratio.is_nan());
+    }
 }
