@@ -260,9 +260,9 @@ pub fn render(q: &Query, extra: &str) -> String {
             ir.t1,
             fmt_num(inf(&ir.qd_local), 3),
             fmt_num(inf(&ir.qdd_local), 3),
-            fmt_num(inf(&ir.e), 2),
-            fmt_num(inf(&ir.edot), 2),
-            fmt_num(ir.tau_paper, 3),
+            format!("{:.2e}", inf(&ir.e)),
+            format!("{:.2e}", inf(&ir.edot)),
+            format!("{:.3e}", ir.tau_paper),
             tau(ir.tau_sound[0]),
             tau(ir.tau_sound[1]),
             tau(ir.tau_sound[2]),
@@ -290,23 +290,23 @@ pub fn render(q: &Query, extra: &str) -> String {
         fmt_num(h.robot.tau_max[2], 4)
     );
     let _ = writeln!(s);
+    let paper_joint = r.intervals.iter().fold([0.0f64; 3], |m, i| {
+        std::array::from_fn(|k| m[k].max(i.tau_paper_joint[k]))
+    });
     let _ = writeln!(
         s,
-        "largest bounds over the motion: sound {} N m; paper scalar (34) {} N m ({}); \
-         paper-style per joint {} N m",
+        "largest bounds over the motion: sound {} N m; paper scalar (34) {:.3e} N m ({}); \
+         paper-style per joint ({:.3e}, {:.3e}, {:.3e}) N m",
         vec3(&r.sound.max_bound, 4),
-        fmt_num(r.paper.max_bound[0], 4),
+        r.paper.max_bound[0],
         if r.paper.feasible {
             "within every limit"
         } else {
             "above the smallest limit: the paper's bound alone would reject this motion"
         },
-        vec3(
-            &r.intervals.iter().fold([0.0f64; 3], |m, i| std::array::from_fn(
-                |k| m[k].max(i.tau_paper_joint[k])
-            )),
-            4
-        )
+        paper_joint[0],
+        paper_joint[1],
+        paper_joint[2]
     );
     s.push_str(extra);
     let _ = writeln!(s, "{}", verdict_line(r, h));
