@@ -273,8 +273,9 @@ pub fn render(s: &Simulation, q: &Query) -> String {
     let _ = writeln!(out);
     let _ = writeln!(
         out,
-        "simulation: {} disturbance models at d_bar {} N m (sim's standard set{}), RK4 step {} ms, seed {}",
+        "simulation: {} disturbance model{} at d_bar {} N m (sim's standard set{}), RK4 step {} ms, seed {}",
         s.models,
+        if s.models == 1 { "" } else { "s" },
         fmt_num(s.d_bar, 4),
         if s.note.is_some() {
             ", reduced"
