@@ -14,7 +14,12 @@ pub struct RobotArgs {
     #[arg(long, default_value = "configs/planar3.toml", value_name = "FILE")]
     pub robot: PathBuf,
     /// Joint angles q1,q2,q3 (rad): prints forward kinematics and the matrices at q.
-    #[arg(long, value_name = "Q1,Q2,Q3", allow_hyphen_values = true, conflicts_with = "x")]
+    #[arg(
+        long,
+        value_name = "Q1,Q2,Q3",
+        allow_hyphen_values = true,
+        conflicts_with = "x"
+    )]
     pub q: Option<String>,
     /// Task pose x,y,phi (m, m, rad): prints inverse kinematics (elbow branch) and the matrices there.
     #[arg(long, value_name = "X,Y,PHI", allow_hyphen_values = true)]
@@ -29,7 +34,10 @@ fn m3(a: &[[f64; 3]; 3]) -> Matrix3<f64> {
 }
 
 fn row(v: &[f64; 3]) -> String {
-    v.iter().map(|x| format!("{:>12}", fmt_num(*x, 6))).collect::<Vec<_>>().join(" ")
+    v.iter()
+        .map(|x| format!("{:>12}", fmt_num(*x, 6)))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// Runs `ocp-bake robot`.
@@ -40,7 +48,10 @@ pub fn run(args: &RobotArgs) -> Result<i32, CliError> {
         (None, Some(x)) => {
             let x = parse_numbers::<3>("--x", x)?;
             Some(arm.inverse_kinematics(&x).map_err(|e| {
-                CliError::input(format!("--x {},{},{}: {e}; pick a pose inside the workspace", x[0], x[1], x[2]))
+                CliError::input(format!(
+                    "--x {},{},{}: {e}; pick a pose inside the workspace",
+                    x[0], x[1], x[2]
+                ))
             })?)
         }
         (None, None) => None,
@@ -70,7 +81,10 @@ pub fn run(args: &RobotArgs) -> Result<i32, CliError> {
             doc["mass_matrix"] = json!(m);
             doc["gravity_torque"] = json!(g);
         }
-        println!("{}", serde_json::to_string_pretty(&doc).map_err(|e| CliError::internal(e.to_string()))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&doc).map_err(|e| CliError::internal(e.to_string()))?
+        );
         return Ok(EXIT_OK);
     }
     println!("robot {} ({})", arm.name, args.robot.display());
@@ -100,7 +114,11 @@ pub fn run(args: &RobotArgs) -> Result<i32, CliError> {
         for r in &j {
             println!("{:<22}{}", "", row(r));
         }
-        println!("sigma_min(J) = {}, sigma_max(J) = {}", fmt_num(smin, 6), fmt_num(smax, 6));
+        println!(
+            "sigma_min(J) = {}, sigma_max(J) = {}",
+            fmt_num(smin, 6),
+            fmt_num(smax, 6)
+        );
         println!("M(q) (kg m^2)");
         for r in &m {
             println!("{:<22}{}", "", row(r));
