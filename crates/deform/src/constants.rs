@@ -432,10 +432,7 @@ impl WorkspaceConstants {
     /// The constants of `arm` with the default tolerance, computed on first use and cached
     /// for the life of the process (keyed by every parameter of the robot).
     pub fn cached(arm: &Planar3) -> Arc<WorkspaceConstants> {
-        type Cache = Mutex<Vec<(Planar3, Arc<WorkspaceConstants>)>>;
-        static CACHE: OnceLock<Cache> = OnceLock::new();
-        let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
-        let mut guard = cache.lock().unwrap_or_else(|p| p.into_inner());
+        let mut guard = constants_cache().lock().unwrap_or_else(|p| p.into_inner());
         if let Some((_, c)) = guard.iter().find(|(a, _)| a == arm) {
             return c.clone();
         }
@@ -443,4 +440,93 @@ impl WorkspaceConstants {
         guard.push((arm.clone(), c.clone()));
         c
     }
+
+    /// The constants as plain data for the library file ([`library::RobotConstants`]),
+    /// so that a one-shot query reads them instead of repeating the workspace analysis.
+    pub fn to_stored(&self) -> library::RobotConstants {
+        let mut scalars = vec![self.s_max, self.jdot_rate, self.m_bar, self.m_inv_bar, self.c_bar];
+        scalars.extend([self.g_bar, self.v_b, self.k_b, self.sampled.s_max]);
+        for row in [
+            self.m_bar_row,
+            self.m_inv_row,
+            self.c_bar_row,
+            self.g_bar_row,
+            self.sampled.m_bar_row,
+            self.sampled.m_inv_row,
+            self.sampled.c_bar_row,
+        ] {
+            scalars.extend(row);
+        }
+        scalars.push(self.box_evaluations as f64);
+        library::RobotConstants {
+            version: STORED_VERSION,
+            scalars,
+            table: self.m_inv_table.clone(),
+        }
+    }
+
+    /// Reads constants stored by [`WorkspaceConstants::to_stored`]; `None` when they come
+    /// from another version of the analysis or are malformed (the caller then computes).
+    pub fn from_stored(stored: &library::RobotConstants) -> Option<Self> {
+        let v = &stored.scalars;
+        let ok = stored.version == STORED_VERSION
+            && v.len() == 9 + 7 * 3 + 1
+            && v.iter().all(|x| x.is_finite() && *x >= 0.0)
+            && stored.table.len() == M_INV_CELLS * M_INV_CELLS
+            && stored.table.iter().flatten().all(|x| x.is_finite() && *x > 0.0);
+        if !ok {
+            return None;
+        }
+        let row = |k: usize| -> [f64; 3] { [v[9 + 3 * k], v[10 + 3 * k], v[11 + 3 * k]] };
+        Some(WorkspaceConstants {
+            s_max: v[0],
+            jdot_rate: v[1],
+            m_bar: v[2],
+            m_inv_bar: v[3],
+            c_bar: v[4],
+            g_bar: v[5],
+            v_b: v[6],
+            k_b: v[7],
+            m_bar_row: row(0),
+            m_inv_row: row(1),
+            c_bar_row: row(2),
+            g_bar_row: row(3),
+            sampled: SampledConstants {
+                s_max: v[8],
+                m_bar_row: row(4),
+                m_inv_row: row(5),
+                c_bar_row: row(6),
+            },
+            box_evaluations: v[30] as usize,
+            m_inv_table: stored.table.clone(),
+        })
+    }
+
+    /// Makes stored constants the cached ones for `arm`, so that [`WorkspaceConstants::cached`]
+    /// (and every [`crate::Checker::new`]) uses them; returns false, caching nothing, when they
+    /// cannot be used. The caller vouches that they belong to `arm` (a library checks the
+    /// robot's fingerprint and the payload's checksum before this is reached).
+    pub fn install(arm: &Planar3, stored: &library::RobotConstants) -> bool {
+        let Some(c) = Self::from_stored(stored) else {
+            return false;
+        };
+        let mut guard = constants_cache().lock().unwrap_or_else(|p| p.into_inner());
+        if !guard.iter().any(|(a, _)| a == arm) {
+            guard.push((arm.clone(), Arc::new(c)));
+        }
+        true
+    }
+}
+
+/// Version of the workspace analysis whose results [`WorkspaceConstants::to_stored`] writes;
+/// bump it whenever [`WorkspaceConstants::compute`] changes what it returns.
+pub const STORED_VERSION: u32 = 1;
+
+/// Constants per robot, for the life of the process.
+type ConstantsCache = Mutex<Vec<(Planar3, Arc<WorkspaceConstants>)>>;
+
+/// The process-wide cache of constants per robot.
+fn constants_cache() -> &'static ConstantsCache {
+    static CACHE: OnceLock<ConstantsCache> = OnceLock::new();
+    CACHE.get_or_init(|| Mutex::new(Vec::new()))
 }

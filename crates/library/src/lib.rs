@@ -20,6 +20,9 @@ pub struct Library {
     pub robot_fingerprint: [u8; 32],
     /// The entries.
     pub entries: Vec<Entry>,
+    /// The robot's workspace constants, computed once at bake time (absent: the reader
+    /// computes them).
+    pub constants: Option<RobotConstants>,
 }
 
 /// A fingerprint of every parameter of the robot model (BLAKE3 over their bit patterns),

@@ -108,3 +108,17 @@ pub struct Entry {
     /// Per-interval precomputation, one per interval of `trajectory` (empty when failed).
     pub intervals: Vec<IntervalSummary>,
 }
+
+/// The robot's workspace constants (paper (14), (15), (26), (35)) as the online stage
+/// computed them at bake time, stored so that a one-shot query needs no workspace analysis.
+/// Plain data: the `deform` crate computes and interprets them; `version` names the
+/// algorithm that produced them, so a reader with another algorithm recomputes instead.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobotConstants {
+    /// Version of the algorithm that computed the values.
+    pub version: u32,
+    /// Scalar constants, in the order the producing algorithm documents.
+    pub scalars: Vec<f64>,
+    /// Row-wise tables (e.g. local bounds on rows of M^-1 over cells of the (q2, q3) torus).
+    pub table: Vec<[f64; 3]>,
+}

@@ -56,6 +56,11 @@ fn sample_library() -> Library {
         robot_name: arm.name.clone(),
         robot_fingerprint: robot_fingerprint(&arm),
         entries: vec![entry("a", true), entry("b", false)],
+        constants: Some(RobotConstants {
+            version: 1,
+            scalars: vec![1.0, 2.0],
+            table: vec![[0.5; 3]; 4],
+        }),
     }
 }
 

@@ -39,6 +39,7 @@ pub fn run(args: &MergeArgs) -> Result<i32, CliError> {
             robot_name: lib.robot_name.clone(),
             robot_fingerprint: lib.robot_fingerprint,
             entries: Vec::new(),
+            constants: lib.constants.clone(),
         });
         if lib.robot_fingerprint != m.robot_fingerprint {
             return Err(CliError::input(format!(

@@ -268,6 +268,7 @@ pub fn run(args: &BakeArgs) -> Result<i32, CliError> {
         robot_name: spec.arm.name.clone(),
         robot_fingerprint: spec.fingerprint,
         entries,
+        constants: Some(deform::WorkspaceConstants::cached(&spec.arm).to_stored()),
     };
     library::write(out, &lib).map_err(|e| CliError::input(e.to_string()))?;
 

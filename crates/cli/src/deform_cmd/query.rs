@@ -212,6 +212,11 @@ pub fn load_library(cfg: &DeformConfig, arm: &Planar3) -> Result<Library, CliErr
             lib.entries.len()
         )));
     }
+    // Constants baked into the library spare a one-shot query the workspace analysis; a
+    // library without them (or from another analysis version) has them computed.
+    if let Some(c) = &lib.constants {
+        deform::WorkspaceConstants::install(arm, c);
+    }
     Ok(lib)
 }
 
