@@ -14,8 +14,14 @@
 //! equality rows, the inequality rows and the bounds predicted active (multiplier above
 //! `active_tol * max(1, |lambda|_inf)` at the current estimate). On the QP's feasible set the
 //! `gamma` terms are `gamma/2 * sum |c_i + J_i d|^2 / |J_i|^2`, which vanish wherever the rows of
-//! `A` are active, so they change neither the step nor the multipliers; the engine drops
-//! predicted rows that turn out inactive and re-solves. What they do is turn "positive
+//! `A` are active, so in exact arithmetic they change neither the step nor the multipliers; the
+//! engine drops predicted rows that turn out inactive and re-solves. In floating point the rows
+//! hold only to the QP's tolerance, and Clarabel's duals `z` carry `gamma r_i / |J_i|^2`
+//! (`r_i = c_i + J_i d`, ~`qp_tol`, times a `gamma` up to `1e3 h_max`): the engine therefore
+//! takes `lambda_i = z_i - gamma r_i / |J_i|^2` (sign-projected for inequalities and bounds),
+//! for which `g + (H + delta I) d = J^T lambda + nu` holds exactly. Without it the stationarity
+//! residual of collocation problems with an active path constraint stalled near `3e-6`. What
+//! they do is turn "positive
 //! definite on the null space of the active constraints" into plain positive definiteness,
 //! which Clarabel needs (this is the Schur-complement form of IPOPT's inertia test of
 //! `[H J^T; J -1/gamma]`).

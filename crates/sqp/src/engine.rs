@@ -37,7 +37,9 @@
 //! and drifts, the projection only restores feasibility). A failed line search is retried once
 //! with a larger shift. The multipliers move with the accepted step length
 //! (`lambda += alpha (lambda_QP - lambda)`): after a heavily cut step the QP multipliers belong
-//! to the rejected full step and would corrupt the next Hessian.
+//! to the rejected full step and would corrupt the next Hessian. `lambda_QP` is Clarabel's dual
+//! with the convexification's augmentation force removed (see
+//! [`convexify`](crate::convexify)), so that `g + (H + delta I) d = J^T lambda_QP + nu_QP`.
 //!
 //! Optionally (`watchdog`, off by default), a full step rejected even after its corrections
 //! is taken anyway; if the next step does not bring the merit (with the reference penalty)
@@ -577,9 +579,65 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
         for (k, &i) in l.upper.iter().enumerate() {
             c.nu_qp[i] -= z[l.row_upper0 + k];
         }
-        match form {
+        let theta_lin = match form {
             QpForm::Plain => 0.0,
             QpForm::Elastic => sol.x[n..].iter().map(|v| v.max(0.0)).sum(),
+        };
+        self.unbias_multipliers();
+        theta_lin
+    }
+
+    /// Removes the augmentation from the QP multipliers (see [`convexify`](crate::convexify)).
+    ///
+    /// The QP's stationarity is `P d + q = J^T z + nu`, whose left side holds, besides
+    /// `g + (H + delta I) d`, the augmentation terms `gamma J_i^T r_i / |J_i|^2`,
+    /// `r_i = c_i + J_i d`, of the augmented rows and `gamma (x_i + d_i - bound_i)` of the
+    /// augmented bounds. Moved to the right side they are multiplier corrections: with
+    /// `lambda_i = z_i - gamma r_i / |J_i|^2` (and `nu_i` likewise) the identity
+    /// `g + (H + delta I) d = J^T lambda + nu` holds exactly, so the stationarity residual at
+    /// `x + d` is `O(delta |d| + |d|^2)`. Taking `z` itself leaves `gamma r_i` in it: `r_i` is
+    /// the QP's own primal residual (`~qp_tol`) on an active row, and `gamma` reaches
+    /// `1e3 max |H_ij|` (~1e6 on the plain-effort collocation problems), so the residual stalls
+    /// at ~1e-6 however small the steps become, and the biased multipliers (through the
+    /// Hessian) make the QP step a non-descent direction there.
+    ///
+    /// A row or bound the QP leaves inactive (`r_i > 0`, `z_i = 0`) has a nonzero
+    /// augmentation force, not a multiplier: inequality and bound multipliers are projected
+    /// back onto their sign (`lambda_I >= 0`; `nu >= 0` at a lower, `<= 0` at an upper bound),
+    /// which leaves that force (if [`Self::drop_inactive`] kept the row) in the residual.
+    fn unbias_multipliers(&mut self) {
+        let gamma = self.gamma;
+        if gamma == 0.0 {
+            return;
+        }
+        let c = &mut *self.c;
+        let l = &c.layout;
+        for i in 0..c.m {
+            if !c.aug_row[i] {
+                continue;
+            }
+            let ks = &l.jac_row_k[l.jac_row_ptr[i]..l.jac_row_ptr[i + 1]];
+            let (mut nrm2, mut jd) = (0.0, 0.0);
+            for &k in ks {
+                let col = l.jac_cols[k];
+                if !l.is_fixed[col] {
+                    nrm2 += c.jac[k] * c.jac[k];
+                    jd += c.jac[k] * c.d[col];
+                }
+            }
+            if nrm2 <= f64::MIN_POSITIVE {
+                continue;
+            }
+            let lam = c.lambda_qp[i] - gamma * (c.c[i] + jd) / nrm2;
+            c.lambda_qp[i] = if i < l.m_eq { lam } else { lam.max(0.0) };
+        }
+        for i in 0..c.n {
+            let nu = c.nu_qp[i];
+            c.nu_qp[i] = match c.aug_bound[i] {
+                -1 => (nu - gamma * (c.x[i] + c.d[i] - c.lb[i])).max(0.0),
+                1 => (nu - gamma * (c.x[i] + c.d[i] - c.ub[i])).min(0.0),
+                _ => continue,
+            };
         }
     }
 
