@@ -369,6 +369,25 @@ impl Report {
         }
         k
     }
+
+    /// The outcome of the bound kind that decided ([`Report::decided_by`]).
+    pub fn deciding(&self) -> &KindVerdict {
+        match self.decided_by {
+            BoundKind::Sound => &self.sound,
+            BoundKind::Paper => &self.paper,
+        }
+    }
+
+    /// The deciding bound's smallest relative margin min (tau_max,i - bound) / tau_max,i over
+    /// the intervals and joints (>= 0 when every torque bound is within its limit); minus
+    /// infinity when the workspace proof failed (no torque bound can make that motion
+    /// feasible) or nothing was checked. NaN never appears: it counts as minus infinity.
+    pub fn deciding_margin(&self) -> f64 {
+        match self.deciding().binding {
+            Some(b) if self.kinematic_ok && !b.relative_margin.is_nan() => b.relative_margin,
+            _ => f64::NEG_INFINITY,
+        }
+    }
 }
 
 /// Per-joint limits tau_max,i.

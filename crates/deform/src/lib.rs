@@ -12,7 +12,10 @@
 //! * [`WorkspaceConstants`] — sound global constants (14), (15), (35), cached per robot.
 //! * [`Checker`] — one query: deformation, bounds (16)-(21), tracking error (22)-(33),
 //!   torque (34)/(36) per interval, and the [`Verdict`] in a serialisable [`Report`].
-//! * [`nearest_entry`] — which entry to deform.
+//! * [`nearest_entry`] / [`rank_entries`] — which entry to deform.
+//! * [`run_fallbacks`] — when the check fails: gain tuning (37), more segments, another
+//!   stored trajectory, then (only when allowed) retiming; the [`FallbackOutcome`] says what
+//!   passed with which parameters, or that the motion must not be started.
 //!
 //! ```ignore
 //! let checker = deform::Checker::new(&arm, deform::Settings::default())?; // constants cached
@@ -62,6 +65,7 @@ pub mod check;
 pub mod closed;
 pub mod constants;
 pub mod error;
+pub mod fallback;
 pub mod grid;
 pub mod ik;
 pub mod joint;
@@ -78,13 +82,18 @@ pub use check::{
 };
 pub use constants::{SampledConstants, WorkspaceConstants, inverse3};
 pub use error::{Boundary, DeformError};
+pub use fallback::{
+    Attempt, FallbackOutcome, FallbackPlan, FallbackStep, GainPoint, GainSearch, GainTuning, Peak, PlanError,
+    RetimeSearch, StepRecord, StepStatus, critically_damped, minimax_objective, pattern_search,
+    run_fallbacks, tune_gains, undisturbed_peak,
+};
 pub use grid::{GridInterval, SuperimposedGrid, superimposed_grid};
 pub use ik::task_box_ik;
 pub use joint::JointSampler;
 pub use lte::{Deformed, Goal, retarget};
 pub use paper::{joint_rate_bounds, torque_bound, torque_bound_per_joint};
 pub use poly::{Cubic, CubicI, bernstein_hull};
-pub use select::{EntryMetric, nearest_entry, nearest_entry_with};
+pub use select::{EntryMetric, nearest_entry, nearest_entry_with, rank_entries};
 pub use stored::{StoredTrajectory, summarize_intervals};
 pub use tracking::{ErrorGains, Gains, impulse_l1, paper_error_bounds, tracking_bounds};
 

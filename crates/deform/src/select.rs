@@ -74,3 +74,32 @@ pub fn nearest_entry_with(
     }
     best.map(|(i, _)| i)
 }
+
+/// Every solved entry with a trajectory, nearest first under `metric`: (index, squared
+/// distance) by the same distance as [`nearest_entry_with`] (end states, plus start states
+/// when `start` is given). Ties keep library order, so the first element is
+/// [`nearest_entry_with`]'s choice. Entries whose distance is not finite are left out.
+///
+/// The fallback "deform another precomputed optimal trajectory" (§V, end) walks this list.
+pub fn rank_entries(
+    entries: &[Entry],
+    goal: &BoundaryState,
+    start: Option<&BoundaryState>,
+    metric: &EntryMetric,
+) -> Vec<(usize, f64)> {
+    let mut ranked: Vec<(usize, f64)> = entries
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| matches!(e.status, EntryStatus::Solved) && e.trajectory.is_some())
+        .filter_map(|(i, e)| {
+            let mut d = metric.distance_squared(&e.problem.end, goal);
+            if let Some(s) = start {
+                d += metric.distance_squared(&e.problem.start, s);
+            }
+            d.is_finite().then_some((i, d))
+        })
+        .collect();
+    // stable: equal distances stay in library order
+    ranked.sort_by(|a, b| a.1.total_cmp(&b.1));
+    ranked
+}

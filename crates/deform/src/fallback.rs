@@ -1,0 +1,1259 @@
+//! When the check fails: the paper's fallbacks (§V, end: gain tuning (37), more segments,
+//! another stored trajectory), then retiming (beyond the paper, only when allowed), and the
+//! verdict "the motion must not be started" when all of them fail.
+//!
+//! One entry point, [`run_fallbacks`]: the library's entries, the chosen one, the goal, the
+//! base [`Settings`] and a [`FallbackPlan`]; it returns a serialisable [`FallbackOutcome`]
+//! that names the step that rescued the motion and its parameters (gains, K, entry, t_h), or
+//! every step tried with the best margin it reached.
+//!
+//! # The steps
+//!
+//! * [`FallbackStep::Gains`] — the minimax problem (37) over kp in a box
+//!   [kp_min, kp_max] per joint, critically damped (kv = 2 sqrt(kp)), solved by
+//!   [`tune_gains`]. **Objective**: max over intervals and joints of tau_i,bound / tau_max,i,
+//!   not the paper's max_i tau_i,bound. With motors of 35 / 15 / 1.5 N m the absolute max is
+//!   joint 1's or 2's (several N m) while the joint that binds is joint 3 (about half of its
+//!   1.5 N m): minimising the absolute max would trade joint 3's margin for Newton metres
+//!   of joint 1 that are far from their limit. The ratio is what the constraint
+//!   tau_i,bound <= tau_max,i measures, the constraint holds exactly when the ratio objective
+//!   is <= 1, and with equal limits the two objectives coincide. So (37) with the ratio is the
+//!   unconstrained minimax over the box; the step succeeds when its optimum is <= 1 (the check
+//!   passes).
+//! * [`FallbackStep::Segments`] — K doubled (K0, 2 K0, 4 K0, ..., then the cap itself if
+//!   doubling overshoots it) until the check passes or K reaches [`FallbackPlan::max_segments`]
+//!   (default 256).
+//! * [`FallbackStep::OtherTrajectory`] — the other solved entries in order of the selection
+//!   metric ([`rank_entries`], nearest first, at most [`FallbackPlan::max_entries`], default
+//!   8), each retargeted to the same boundary states and motion time and checked.
+//! * [`FallbackStep::Retime`] — the smallest stretch s in (1, s_max] of the motion time
+//!   (t_h -> s t_h, SPEC §4: the stored trajectory's time is rescaled and the deformation
+//!   meets the goal's boundary states exactly; the goal's velocities are the task and are
+//!   never scaled) that makes the check pass; see [`RetimeSearch`].
+//!
+//! # How the steps compose
+//!
+//! Every step starts from the base query (the chosen entry, the base K, the goal's t_h) and
+//! varies its own parameter only, with one exception: the gains found by the gain step (when
+//! it ran earlier in the plan) are used by every later step. The gains cost nothing at check
+//! time and the minimax optimum is, by construction, no worse than the base gains at the base
+//! K. K is not carried: its best value is the cap, and a check costs time in proportion to
+//! the grid (K = 256 is about six times K = 16), which would multiply the cost of the other
+//! entries and of the retiming scan. The accepted parameters are always reported in full
+//! ([`Attempt`]), so which combination passed is never implicit.
+//!
+//! # Pruning (sound)
+//!
+//! The sound bound encloses the commanded torque for every disturbance with
+//! |tau_d| <= d_bar, the zero disturbance included, and then e = 0: the torque is exactly the
+//! inverse dynamics of the desired motion. So if that undisturbed torque exceeds a limit at a
+//! sampled instant ([`undisturbed_peak`]), no gains and no segment count can make the sound
+//! check pass, and [`FallbackPlan::prune`] (default on) skips those two steps (only another
+//! trajectory or another motion time changes the motion). Likewise a failed workspace proof
+//! does not depend on the gains. Skipped steps say why.
+//!
+//! # Cost
+//!
+//! A check of the paper's N = 40 trajectory at K = 16 costs about 0.2 ms (release). The gain
+//! step spends 15-25 checks, the segments step about 12 K = 16 equivalents (K = 32 ... 256),
+//! each other entry one, the retiming scan [`RetimeSearch::grid`] plus about eight for the
+//! bisection. `benches/fallback.rs` measures the worst case (every step tried, none passes).
+
+use crate::check::{BoundKind, Checker, Report, Settings};
+use crate::constants::WorkspaceConstants;
+use crate::error::DeformError;
+use crate::lte::{Deformed, Goal, retarget};
+use crate::select::{EntryMetric, rank_entries};
+use crate::stored::StoredTrajectory;
+use crate::tracking::Gains;
+use library::Entry;
+use robot::Planar3;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// One fallback (the paper's three of §V, then retiming).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FallbackStep {
+    /// Gain tuning, the minimax problem (37) ([`tune_gains`]).
+    Gains,
+    /// More deformation segments K.
+    Segments,
+    /// Another stored trajectory of the library.
+    OtherTrajectory,
+    /// A longer motion time (beyond the paper; only when allowed).
+    Retime,
+}
+
+impl FallbackStep {
+    /// Every step, in the default order.
+    pub const ALL: [FallbackStep; 4] = [
+        FallbackStep::Gains,
+        FallbackStep::Segments,
+        FallbackStep::OtherTrajectory,
+        FallbackStep::Retime,
+    ];
+
+    /// The step's name on a command line and in JSON: `gains`, `segments`,
+    /// `other-trajectory`, `retime`.
+    pub fn name(self) -> &'static str {
+        match self {
+            FallbackStep::Gains => "gains",
+            FallbackStep::Segments => "segments",
+            FallbackStep::OtherTrajectory => "other-trajectory",
+            FallbackStep::Retime => "retime",
+        }
+    }
+
+    /// Whether the step goes beyond the paper (retiming changes the task's motion time, which
+    /// the paper keeps fixed).
+    pub fn beyond_paper(self) -> bool {
+        self == FallbackStep::Retime
+    }
+}
+
+impl std::fmt::Display for FallbackStep {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for FallbackStep {
+    type Err = PlanError;
+    fn from_str(s: &str) -> Result<Self, PlanError> {
+        FallbackStep::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| PlanError::UnknownStep(s.to_string()))
+    }
+}
+
+/// Why a list of fallback steps is refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum PlanError {
+    /// A name that is no step.
+    #[error("unknown fallback `{0}`: the steps are gains, segments, other-trajectory, retime (or none)")]
+    UnknownStep(String),
+    /// A step named twice.
+    #[error("the fallback `{0}` is listed twice")]
+    Duplicate(FallbackStep),
+    /// `none` together with steps.
+    #[error("`none` cannot be combined with other fallbacks")]
+    NoneWithSteps,
+    /// Retiming listed without being allowed.
+    #[error(
+        "`retime` changes the motion time, which is beyond the paper; it runs only when allowed (--allow-retime)"
+    )]
+    RetimeNotAllowed,
+    /// An empty list (use `none`).
+    #[error("the list of fallbacks is empty; give `none` for no fallbacks")]
+    Empty,
+}
+
+/// The box and the tolerance of the gain search (37).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GainSearch {
+    /// kp_min per joint (1/s^2); default a quarter of the paper's gains.
+    pub kp_min: [f64; 3],
+    /// kp_max per joint (1/s^2); default four times the paper's gains.
+    pub kp_max: [f64; 3],
+    /// The pattern search stops when its step in ln kp falls below this (default 0.1: the
+    /// optimum is located to about 10 % in kp per joint; see [`tune_gains`] for what that
+    /// costs and buys).
+    pub tolerance: f64,
+    /// Largest number of checks the search may spend (default 64).
+    pub max_checks: usize,
+}
+
+impl Default for GainSearch {
+    fn default() -> Self {
+        Self::around(&Gains::PAPER.kp, 0.25, 4.0)
+    }
+}
+
+impl GainSearch {
+    /// The box [lo kp, hi kp] around `kp`, default tolerance and budget.
+    pub fn around(kp: &[f64; 3], lo: f64, hi: f64) -> Self {
+        Self {
+            kp_min: kp.map(|k| lo * k),
+            kp_max: kp.map(|k| hi * k),
+            tolerance: 0.1,
+            max_checks: 64,
+        }
+    }
+
+    fn validate(&self) -> Result<(), DeformError> {
+        let bad = |name, value: f64, problem| Err(DeformError::BadSetting { name, value, problem });
+        for i in 0..3 {
+            let (a, b) = (self.kp_min[i], self.kp_max[i]);
+            if !(a.is_finite() && a > 0.0) {
+                return bad("kp_min", a, "must be a finite number > 0");
+            }
+            if !(b.is_finite() && b >= a) {
+                return bad("kp_max", b, "must be finite and >= kp_min");
+            }
+        }
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            return bad("gain tolerance", self.tolerance, "must be a finite number > 0");
+        }
+        if self.max_checks == 0 {
+            return bad("gain max_checks", 0.0, "must be >= 1");
+        }
+        Ok(())
+    }
+}
+
+/// How the retiming step searches the stretch s of the motion time.
+///
+/// Feasibility need not be monotone in s: a longer motion lowers the stored part's
+/// accelerations (by 1/s^2) and velocities (1/s), but the goal's end velocity is the task and
+/// is not scaled, so the deformation's velocity change grows as the stored end velocity
+/// shrinks, and where velocity terms (Coriolis, friction) dominate the bound stretching helps
+/// little or hurts. Hence a scan first: s_k = 1 + (s_max - 1) k / grid, k = 1..grid, stopping
+/// at the first passing s_k; then bisection between s_{k-1} (failing) and s_k (passing) down
+/// to a relative width `tolerance`, returning the passing end. The result passes and a
+/// failing s lies within `tolerance` (relative) below it; a passing window narrower than the
+/// grid step below s_{k-1} would be missed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RetimeSearch {
+    /// s_max (default 3: at most three times the motion time).
+    pub max_stretch: f64,
+    /// Scan points (default 8: steps of 0.25 for s_max = 3).
+    pub grid: usize,
+    /// Relative width of the final bracket (default 1e-3).
+    pub tolerance: f64,
+}
+
+impl Default for RetimeSearch {
+    fn default() -> Self {
+        Self {
+            max_stretch: 3.0,
+            grid: 8,
+            tolerance: 1e-3,
+        }
+    }
+}
+
+/// Which fallbacks run, in which order, with which limits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FallbackPlan {
+    /// The steps in order (default: gains, segments, other-trajectory, the paper's order).
+    pub steps: Vec<FallbackStep>,
+    /// The gain search.
+    pub gains: GainSearch,
+    /// Cap on K for the segments step (default 256).
+    pub max_segments: usize,
+    /// At most this many other entries are tried (default 8).
+    pub max_entries: usize,
+    /// The distance that ranks the other entries (default: [`crate::nearest_entry`]'s).
+    pub metric: EntryMetric,
+    /// The retiming search.
+    pub retime: RetimeSearch,
+    /// Skip the gain and segment steps when the undisturbed torque already exceeds a limit
+    /// (sound; see the [module docs](self)).
+    pub prune: bool,
+    /// Instants sampled for the undisturbed torque (default 200).
+    pub peak_samples: usize,
+}
+
+impl Default for FallbackPlan {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+impl FallbackPlan {
+    /// The paper's three fallbacks in its order: gains, segments, other trajectory.
+    pub fn paper() -> Self {
+        Self {
+            steps: vec![
+                FallbackStep::Gains,
+                FallbackStep::Segments,
+                FallbackStep::OtherTrajectory,
+            ],
+            gains: GainSearch::default(),
+            max_segments: 256,
+            max_entries: 8,
+            metric: EntryMetric::default(),
+            retime: RetimeSearch::default(),
+            prune: true,
+            peak_samples: 200,
+        }
+    }
+
+    /// No fallback: a failed check is final.
+    pub fn none() -> Self {
+        Self {
+            steps: Vec::new(),
+            ..Self::paper()
+        }
+    }
+
+    /// These steps, in this order, with the default limits.
+    pub fn with_steps(steps: &[FallbackStep]) -> Self {
+        Self {
+            steps: steps.to_vec(),
+            ..Self::paper()
+        }
+    }
+
+    /// Allows retiming (appended last when not listed) or forbids it (removed).
+    pub fn allow_retime(mut self, allow: bool) -> Self {
+        let listed = self.steps.contains(&FallbackStep::Retime);
+        if allow && !listed {
+            self.steps.push(FallbackStep::Retime);
+        } else if !allow {
+            self.steps.retain(|s| *s != FallbackStep::Retime);
+        }
+        self
+    }
+
+    /// Parses a comma-separated list of step names (`gains,segments,other-trajectory,retime`,
+    /// or `none`); order is kept, duplicates are refused.
+    pub fn parse_steps(list: &str) -> Result<Vec<FallbackStep>, PlanError> {
+        let names: Vec<&str> = list.split(',').map(str::trim).collect();
+        if names.iter().all(|n| n.is_empty()) {
+            return Err(PlanError::Empty);
+        }
+        if names.contains(&"none") {
+            return if names.len() == 1 {
+                Ok(Vec::new())
+            } else {
+                Err(PlanError::NoneWithSteps)
+            };
+        }
+        let mut steps = Vec::new();
+        for n in names {
+            let s: FallbackStep = n.parse()?;
+            if steps.contains(&s) {
+                return Err(PlanError::Duplicate(s));
+            }
+            steps.push(s);
+        }
+        Ok(steps)
+    }
+
+    /// The plan of a command line: `list` as `--fallbacks LIST|none` (`None`: the paper's
+    /// default), `allow_retime` as `--allow-retime`. Retiming runs only when allowed: listed
+    /// without the allowance it is an error; allowed but not listed it is appended last
+    /// (also after `none`, which then means "no paper fallback, only retiming").
+    pub fn from_cli(list: Option<&str>, allow_retime: bool) -> Result<Self, PlanError> {
+        let plan = match list {
+            None => Self::paper(),
+            Some(l) => Self::with_steps(&Self::parse_steps(l)?),
+        };
+        if plan.steps.contains(&FallbackStep::Retime) && !allow_retime {
+            return Err(PlanError::RetimeNotAllowed);
+        }
+        Ok(plan.allow_retime(allow_retime))
+    }
+
+    fn validate(&self) -> Result<(), DeformError> {
+        let bad = |name, value: f64, problem| Err(DeformError::BadSetting { name, value, problem });
+        self.gains.validate()?;
+        if self.max_segments == 0 || self.max_segments > 1 << 16 {
+            return bad("max_segments", self.max_segments as f64, "must lie in 1..=65536");
+        }
+        let r = &self.retime;
+        if !(r.max_stretch.is_finite() && r.max_stretch >= 1.0) {
+            return bad("max_stretch", r.max_stretch, "must be a finite number >= 1");
+        }
+        if r.grid == 0 {
+            return bad("retime grid", 0.0, "must be >= 1");
+        }
+        if !(r.tolerance.is_finite() && r.tolerance > 0.0) {
+            return bad("retime tolerance", r.tolerance, "must be a finite number > 0");
+        }
+        Ok(())
+    }
+}
+
+/// One check's parameters and result.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Attempt {
+    /// Library index of the entry deformed.
+    pub entry: usize,
+    /// Its name.
+    pub entry_name: String,
+    /// PD gains.
+    pub gains: Gains,
+    /// K.
+    pub segments: usize,
+    /// Motion time t_h (s).
+    pub motion_time: f64,
+    /// t_h over the goal's motion time (1 unless retimed).
+    pub stretch: f64,
+    /// Whether the check passed.
+    pub feasible: bool,
+    /// The deciding bound's smallest relative margin ([`Report::deciding_margin`]; minus
+    /// infinity, serialised as null, when the workspace proof failed).
+    pub relative_margin: f64,
+    /// The joint (0-based) of that margin.
+    pub binding_joint: Option<usize>,
+    /// q2 proven inside the workspace on every interval.
+    pub kinematic_ok: bool,
+}
+
+/// What became of a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StepStatus {
+    /// Its best check passed: the motion may be started with [`StepRecord::best`].
+    Rescued,
+    /// It ran and no check passed.
+    Failed,
+    /// It did not run (see [`StepRecord::notes`]).
+    Skipped,
+}
+
+/// One step of the plan as it ran.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StepRecord {
+    /// The step.
+    pub step: FallbackStep,
+    /// Rescued, failed or skipped.
+    pub status: StepStatus,
+    /// The passing attempt when rescued, else the one with the largest margin.
+    pub best: Option<Attempt>,
+    /// Every check of the step in the order run (for the gain step: every pattern-search
+    /// point).
+    pub tried: Vec<Attempt>,
+    /// Checks run by the step.
+    pub checks: usize,
+    /// Why skipped, entries that could not be prepared, and the like.
+    pub notes: Vec<String>,
+}
+
+/// The largest undisturbed torque of a deformed motion relative to the limits.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Peak {
+    /// max over the samples and joints of |tau_i(t)| / tau_max,i with e = 0.
+    pub ratio: f64,
+    /// Its joint (0-based).
+    pub joint: usize,
+    /// Its instant (s).
+    pub t: f64,
+}
+
+/// The answer of [`run_fallbacks`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FallbackOutcome {
+    /// Whether a check passed (the base query's or a fallback's): false means the motion must
+    /// not be started.
+    pub feasible: bool,
+    /// The goal with every boundary state and the motion time made explicit (resolved on the
+    /// chosen entry), the same task for every entry and stretch.
+    pub goal: Goal,
+    /// Which bound kind decided.
+    pub decided_by: BoundKind,
+    /// The base query.
+    pub base: Attempt,
+    /// The base deformation's undisturbed torque peak (`None` when IK failed at every
+    /// sample); a lower bound on the sound objective of the gain search.
+    pub undisturbed: Option<Peak>,
+    /// The step that rescued the motion (`None` if the base passed or nothing did).
+    pub rescued_by: Option<FallbackStep>,
+    /// The passing parameters (the base's or the rescuing step's).
+    pub accepted: Option<Attempt>,
+    /// The steps in the order run; after a rescue the remaining steps are not listed.
+    pub steps: Vec<StepRecord>,
+    /// Checks run in total, the base one included.
+    pub checks: usize,
+    /// The accepted check's full report (not serialised: print it as any report).
+    #[serde(skip)]
+    pub report: Option<Report>,
+}
+
+impl FallbackOutcome {
+    /// True when no check passed: the paper's "the robot motion should be terminated".
+    pub fn must_not_start(&self) -> bool {
+        !self.feasible
+    }
+
+    /// One line: what passed with which parameters, or that nothing did and each step's
+    /// best margin.
+    pub fn summary(&self) -> String {
+        let pct = |m: f64| {
+            if m.is_finite() {
+                format!("{:+.2} %", 100.0 * m)
+            } else {
+                "no proof (workspace)".into()
+            }
+        };
+        match (&self.accepted, self.rescued_by) {
+            (Some(a), None) => format!("feasible as queried (margin {})", pct(a.relative_margin)),
+            (Some(a), Some(s)) => format!(
+                "rescued by {s}: entry {} `{}`, K = {}, kp = [{:.1}, {:.1}, {:.1}], t_h = {:.4} s (margin {})",
+                a.entry,
+                a.entry_name,
+                a.segments,
+                a.gains.kp[0],
+                a.gains.kp[1],
+                a.gains.kp[2],
+                a.motion_time,
+                pct(a.relative_margin)
+            ),
+            (None, _) => {
+                let mut s = format!(
+                    "infeasible: the motion must not be started (base margin {}",
+                    pct(self.base.relative_margin)
+                );
+                for st in &self.steps {
+                    match (&st.best, st.status) {
+                        (_, StepStatus::Skipped) => s += &format!("; {}: skipped", st.step),
+                        (Some(b), _) => s += &format!("; {}: best {}", st.step, pct(b.relative_margin)),
+                        (None, _) => s += &format!("; {}: nothing to try", st.step),
+                    }
+                }
+                s + ")"
+            }
+        }
+    }
+}
+
+/// The result of the gain search (37).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GainTuning {
+    /// The optimum found (critically damped).
+    pub gains: Gains,
+    /// Its objective max_{n,i} tau_i,bound / tau_max,i (= 1 - relative margin).
+    pub objective: f64,
+    /// The objective at the start point (the base kp clamped into the box).
+    pub start_objective: f64,
+    /// Whether the check passes at the optimum (objective <= 1 with the workspace proven).
+    pub feasible: bool,
+    /// Checks run.
+    pub checks: usize,
+    /// The pattern step (in ln kp) when the search stopped (< tolerance unless the budget ran
+    /// out).
+    pub final_step: f64,
+    /// Every point evaluated, in order.
+    pub trace: Vec<GainPoint>,
+    /// The report at the optimum.
+    #[serde(skip)]
+    pub report: Report,
+}
+
+/// One point of the gain search.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct GainPoint {
+    /// kp (kv = 2 sqrt(kp)).
+    pub kp: [f64; 3],
+    /// The objective there.
+    pub objective: f64,
+    /// Whether the check passes there.
+    pub feasible: bool,
+    /// The joint of the deciding bound's smallest margin.
+    pub binding_joint: Option<usize>,
+}
+
+/// Critically damped gains kv = 2 sqrt(kp).
+pub fn critically_damped(kp: [f64; 3]) -> Gains {
+    Gains {
+        kp,
+        kv: kp.map(|k| 2.0 * k.sqrt()),
+    }
+}
+
+/// The objective of (37) from a report: 1 - [`Report::deciding_margin`], i.e.
+/// max_{n,i} tau_i,bound / tau_max,i for the sound bound (the paper scalar over the smallest
+/// limit for [`BoundKind::Paper`]); +infinity when the workspace proof failed.
+pub fn minimax_objective(report: &Report) -> f64 {
+    1.0 - report.deciding_margin()
+}
+
+/// Minimises `f` over the box [lo, hi] by the Hooke-Jeeves pattern search: an exploratory
+/// sweep tries x_i + step, else x_i - step, for each coordinate in turn (keeping every
+/// improvement; trials clipped to the box, a trial that does not move is skipped); after a
+/// successful sweep a pattern move jumps along the total displacement (x + (x - x_old),
+/// clipped) and explores from there, repeating while that improves; after an unsuccessful
+/// sweep the step is halved. Stops when the step is below `tol` or after `max_evals`
+/// evaluations (the start point included; a point is never evaluated twice). Returns
+/// (x, f(x), evaluations, final step).
+///
+/// Derivative-free, deterministic and indifferent to the kinks of a max. The coordinate
+/// directions are the box's own, so a vertex of the box (where the sound gain objective has
+/// its optimum) is reached exactly, and the pattern move follows valleys that run oblique
+/// to the axes (a kink of a max where several joints' terms tie), where a plain coordinate
+/// search only zig-zags. A local method: it stops at a point where no coordinate step of the
+/// final size decreases f.
+pub fn pattern_search(
+    mut f: impl FnMut(&[f64; 3]) -> f64,
+    x0: [f64; 3],
+    lo: [f64; 3],
+    hi: [f64; 3],
+    step0: f64,
+    tol: f64,
+    max_evals: usize,
+) -> ([f64; 3], f64, usize, f64) {
+    let clamp = |x: [f64; 3]| -> [f64; 3] { std::array::from_fn(|i| x[i].clamp(lo[i], hi[i])) };
+    // every value is remembered: sweeps and pattern moves revisit points
+    let mut seen: Vec<([f64; 3], f64)> = Vec::new();
+    let mut evals = 0;
+    let mut eval = |x: &[f64; 3], evals: &mut usize| -> Option<f64> {
+        if let Some((_, v)) = seen.iter().find(|(p, _)| p == x) {
+            return Some(*v);
+        }
+        if *evals >= max_evals {
+            return None;
+        }
+        let v = f(x);
+        *evals += 1;
+        seen.push((*x, v));
+        Some(v)
+    };
+    // strict decrease beyond rounding: equal values (plateaus of the max) do not count
+    let better = |a: f64, b: f64| a < b - 1e-12 * b.abs().max(1e-300);
+    // one exploratory sweep about (x, fx); None when the budget ran out
+    let explore = |x: [f64; 3],
+                   fx: f64,
+                   step: f64,
+                   evals: &mut usize,
+                   eval: &mut dyn FnMut(&[f64; 3], &mut usize) -> Option<f64>| {
+        let (mut x, mut fx) = (x, fx);
+        for i in 0..3 {
+            for sign in [1.0, -1.0] {
+                let mut t = x;
+                t[i] = (x[i] + sign * step).clamp(lo[i], hi[i]);
+                if t[i] == x[i] {
+                    continue;
+                }
+                let Some(ft) = eval(&t, evals) else {
+                    return (x, fx, true);
+                };
+                if better(ft, fx) {
+                    (x, fx) = (t, ft);
+                    break;
+                }
+            }
+        }
+        (x, fx, false)
+    };
+    let mut x = clamp(x0);
+    let mut fx = eval(&x, &mut evals).expect("max_evals >= 1");
+    let mut step = step0;
+    let mut out_of_budget = false;
+    while step >= tol && !out_of_budget {
+        let (xn, fnew, stop) = explore(x, fx, step, &mut evals, &mut eval);
+        out_of_budget = stop;
+        if !better(fnew, fx) {
+            step *= 0.5;
+            continue;
+        }
+        let (mut base, mut fbase) = (x, fx);
+        let (mut xc, mut fc) = (xn, fnew);
+        // pattern moves along the displacement while they pay
+        while !out_of_budget {
+            let p = clamp(std::array::from_fn(|i| 2.0 * xc[i] - base[i]));
+            (base, fbase) = (xc, fc);
+            let Some(fp) = eval(&p, &mut evals) else {
+                out_of_budget = true;
+                break;
+            };
+            let (xt, ft, stop) = explore(p, fp, step, &mut evals, &mut eval);
+            out_of_budget = stop;
+            if better(ft, fbase) {
+                (xc, fc) = (xt, ft);
+            } else {
+                break;
+            }
+        }
+        (x, fx) = (base, fbase);
+    }
+    (x, fx, evals, step)
+}
+
+/// Solves the minimax problem (37) for one deformed motion: minimise
+/// max_{n,i} tau_i,bound / tau_max,i over kp in [kp_min, kp_max] (per joint), kv = 2 sqrt(kp),
+/// by [`pattern_search`] in ln kp from the base kp (clamped into the box) with an initial step
+/// of half the widest ln range (from the paper's gains in the default box, one step reaches
+/// kp_max or kp_min) down to [`GainSearch::tolerance`]. Each evaluation is one check with the
+/// base settings and other gains (the deformation is computed once).
+///
+/// What the two bound kinds make of it: under the sound bound the feedback's amplitude gain
+/// (1 + 2/e^2 for critical damping) does not depend on kp while |e| = |w|/kp and
+/// |edot| = 2|w|/(e sqrt(kp)) shrink, so the torque enclosure shrinks as kp grows and the
+/// optimum sits at kp_max (up to the bisection heuristic); under the paper's (32),
+/// kp |e| + kv |edot| grows like kp^(1/4) while |edot| shrinks like kp^(-1/4): a real
+/// trade-off with an interior optimum.
+pub fn tune_gains(
+    arm: &Planar3,
+    deformed: &Deformed<'_>,
+    settings: &Settings,
+    search: &GainSearch,
+) -> Result<GainTuning, DeformError> {
+    search.validate()?;
+    let constants = WorkspaceConstants::cached(arm);
+    let lo: [f64; 3] = search.kp_min.map(f64::ln);
+    let hi: [f64; 3] = search.kp_max.map(f64::ln);
+    let kp0: [f64; 3] =
+        std::array::from_fn(|i| settings.gains.kp[i].clamp(search.kp_min[i], search.kp_max[i]));
+    let x0: [f64; 3] = kp0.map(f64::ln);
+    // back from ln kp, exactly at the box's ends and at the start (exp(ln k) need not be k)
+    let to_kp = |x: &[f64; 3]| -> [f64; 3] {
+        std::array::from_fn(|i| {
+            if x[i] >= hi[i] {
+                search.kp_max[i]
+            } else if x[i] <= lo[i] {
+                search.kp_min[i]
+            } else if x[i] == x0[i] {
+                kp0[i]
+            } else {
+                x[i].exp()
+            }
+        })
+    };
+    let step0 = 0.5 * (0..3).map(|i| hi[i] - lo[i]).fold(0.0, f64::max);
+    let mut trace: Vec<GainPoint> = Vec::new();
+    let mut best: Option<(f64, [f64; 3], Report)> = None;
+    let mut report = Report::default();
+    let mut error = None;
+    let f = |x: &[f64; 3]| -> f64 {
+        let kp = to_kp(x);
+        let s = settings.clone().gains(critically_damped(kp));
+        match Checker::with_constants(arm, s, constants.clone()) {
+            Ok(c) => {
+                c.check_deformed(deformed, &mut report);
+                let v = minimax_objective(&report);
+                trace.push(GainPoint {
+                    kp,
+                    objective: v,
+                    feasible: report.feasible,
+                    binding_joint: report.deciding().binding.map(|b| b.joint),
+                });
+                // the optimum is the best point evaluated (ties: the first)
+                if best.as_ref().is_none_or(|(b, _, _)| v < *b) {
+                    best = Some((v, kp, report.clone()));
+                }
+                v
+            }
+            Err(e) => {
+                error.get_or_insert(e);
+                f64::INFINITY
+            }
+        }
+    };
+    let (_, _, evals, step) = pattern_search(
+        f,
+        x0,
+        lo,
+        hi,
+        step0.max(search.tolerance),
+        search.tolerance,
+        search.max_checks,
+    );
+    if let Some(e) = error {
+        return Err(e);
+    }
+    let (objective, kp, report) = best.expect("the start point is evaluated");
+    Ok(GainTuning {
+        gains: critically_damped(kp),
+        objective,
+        start_objective: trace[0].objective,
+        feasible: report.feasible,
+        checks: evals,
+        final_step: step,
+        trace,
+        report,
+    })
+}
+
+/// The largest |tau_i(t)| / tau_max,i of the undisturbed motion (e = 0: the inverse dynamics
+/// of q_d, qdot_d, qddot_d) at `samples` + 1 equally spaced instants of [0, t_h]. Instants
+/// where IK fails are skipped (the workspace proof covers them); `None` if all fail.
+///
+/// Every sound torque bound is at least this on the interval holding the instant (the zero
+/// disturbance is one of those it covers), so a ratio above 1 proves that no gains and no
+/// segment count can make the sound check pass.
+pub fn undisturbed_peak(arm: &Planar3, deformed: &Deformed<'_>, samples: usize) -> Option<Peak> {
+    let n = samples.max(1);
+    let t_h = deformed.motion_time();
+    let mut peak: Option<Peak> = None;
+    for k in 0..=n {
+        let t = if k == n { t_h } else { t_h * k as f64 / n as f64 };
+        let (x, xd, xdd) = deformed.sample(t);
+        let Ok(q) = arm.inverse_kinematics_branch(&x) else {
+            continue;
+        };
+        let qd = arm.inverse_velocity(&q, &xd);
+        let qdd = arm.inverse_acceleration(&q, &qd, &xdd);
+        let tau = arm.inverse_dynamics(&q, &qd, &qdd);
+        for i in 0..3 {
+            let r = tau[i].abs() / arm.tau_max[i];
+            if r.is_finite() && peak.is_none_or(|p| r > p.ratio) {
+                peak = Some(Peak {
+                    ratio: r,
+                    joint: i,
+                    t,
+                });
+            }
+        }
+    }
+    peak
+}
+
+/// Runs the checks of a plan (see the [module docs](self)).
+struct Runner<'a> {
+    arm: &'a Planar3,
+    entries: &'a [Entry],
+    constants: Arc<WorkspaceConstants>,
+    settings: &'a Settings,
+    goal: Goal,
+    checks: usize,
+}
+
+impl Runner<'_> {
+    /// One check of `stored` (entry `entry`) with these gains, K and stretch of t_h.
+    fn attempt(
+        &mut self,
+        entry: usize,
+        stored: &StoredTrajectory,
+        gains: Gains,
+        segments: usize,
+        stretch: f64,
+    ) -> Result<(Attempt, Report), DeformError> {
+        let t_h = self.goal.motion_time.expect("resolved") * stretch;
+        let goal = self.goal.with_motion_time(t_h);
+        let s = self.settings.clone().gains(gains).segments(segments);
+        let checker = Checker::with_constants(self.arm, s, self.constants.clone())?;
+        let report = checker.check(stored, &goal)?;
+        self.checks += 1;
+        Ok((self.record(entry, &report, gains, segments, stretch), report))
+    }
+
+    fn record(&self, entry: usize, report: &Report, gains: Gains, segments: usize, stretch: f64) -> Attempt {
+        Attempt {
+            entry,
+            entry_name: self.entries[entry].name.clone(),
+            gains,
+            segments,
+            motion_time: report.motion_time,
+            stretch,
+            feasible: report.feasible,
+            relative_margin: report.deciding_margin(),
+            binding_joint: report.deciding().binding.map(|b| b.joint),
+            kinematic_ok: report.kinematic_ok,
+        }
+    }
+}
+
+/// A step's record from its attempts: rescued by the first passing one, else failed with the
+/// best margin.
+fn step_record(step: FallbackStep, tried: Vec<Attempt>, checks: usize, notes: Vec<String>) -> StepRecord {
+    let pass = tried.iter().find(|a| a.feasible).cloned();
+    let best = pass.clone().or_else(|| {
+        tried
+            .iter()
+            .max_by(|a, b| a.relative_margin.total_cmp(&b.relative_margin))
+            .cloned()
+    });
+    StepRecord {
+        step,
+        status: if pass.is_some() {
+            StepStatus::Rescued
+        } else {
+            StepStatus::Failed
+        },
+        best,
+        tried,
+        checks,
+        notes,
+    }
+}
+
+fn skipped(step: FallbackStep, why: String) -> StepRecord {
+    StepRecord {
+        step,
+        status: StepStatus::Skipped,
+        best: None,
+        tried: Vec::new(),
+        checks: 0,
+        notes: vec![why],
+    }
+}
+
+/// The check of a goal on the library entry `chosen` and, when it fails, the fallbacks of
+/// `plan` in order until one passes (paper §V, end, and (37)); see the [module docs](self).
+///
+/// `goal` is the query as given: missing boundary states and motion time are taken from the
+/// chosen entry (time-scaled) and then held fixed for every entry and stretch, so every check
+/// solves the same task. `settings` are the base settings (K, gains, d_bar, bound kind, ...).
+///
+/// Errors are the base query's (a malformed goal or setting, a failed or malformed chosen
+/// entry) and an invalid plan; another entry that cannot be prepared is noted and skipped.
+pub fn run_fallbacks(
+    arm: &Planar3,
+    entries: &[Entry],
+    chosen: usize,
+    goal: &Goal,
+    settings: &Settings,
+    plan: &FallbackPlan,
+) -> Result<FallbackOutcome, DeformError> {
+    plan.validate()?;
+    let Some(entry) = entries.get(chosen) else {
+        return Err(DeformError::BadSetting {
+            name: "entry",
+            value: chosen as f64,
+            problem: "must be an index into the library's entries",
+        });
+    };
+    let base_stored = StoredTrajectory::from_entry(entry)?;
+    let d = retarget(arm, &base_stored, goal)?;
+    let resolved = Goal {
+        start: Some(d.start()),
+        end: Some(d.end()),
+        motion_time: Some(d.motion_time()),
+    };
+    let mut run = Runner {
+        arm,
+        entries,
+        constants: WorkspaceConstants::cached(arm),
+        settings,
+        goal: resolved,
+        checks: 0,
+    };
+    let k0 = settings.segments;
+    let (base, base_report) = run.attempt(chosen, &base_stored, settings.gains, k0, 1.0)?;
+    let undisturbed = undisturbed_peak(arm, &d, plan.peak_samples);
+    let mut out = FallbackOutcome {
+        feasible: base.feasible,
+        goal: resolved,
+        decided_by: settings.bound_kind,
+        base: base.clone(),
+        undisturbed,
+        rescued_by: None,
+        accepted: None,
+        steps: Vec::new(),
+        checks: 0,
+        report: None,
+    };
+    if base.feasible {
+        out.accepted = Some(base);
+        out.report = Some(base_report);
+        out.checks = run.checks;
+        return Ok(out);
+    }
+    // sound pruning: the motion itself is beyond a limit, or its path is not in the workspace
+    let certain_workspace = matches!(
+        base_report.verdict,
+        crate::Verdict::Workspace { certain: true, .. }
+    );
+    let hopeless_torque = match undisturbed {
+        Some(p) if plan.prune && settings.bound_kind == BoundKind::Sound && p.ratio > 1.0 + 1e-9 => {
+            Some(format!(
+                "the undisturbed motion needs {:.3} x joint {}'s limit at t = {:.4} s: no gains and no segment count can pass",
+                p.ratio,
+                p.joint + 1,
+                p.t
+            ))
+        }
+        _ => None,
+    };
+    let mut gains = settings.gains;
+    let mut rescue: Option<(FallbackStep, Attempt, Report)> = None;
+    for &step in &plan.steps {
+        let rec = match step {
+            FallbackStep::Gains => {
+                if let Some(why) = &hopeless_torque {
+                    skipped(step, why.clone())
+                } else if !base_report.kinematic_ok {
+                    skipped(
+                        step,
+                        "the workspace proof failed: the gains do not change the motion's path".into(),
+                    )
+                } else {
+                    let s = settings.clone().gains(gains);
+                    let t = tune_gains(arm, &d, &s, &plan.gains)?;
+                    run.checks += t.checks;
+                    let tried: Vec<Attempt> = t
+                        .trace
+                        .iter()
+                        .map(|p| Attempt {
+                            entry: chosen,
+                            entry_name: entry.name.clone(),
+                            gains: critically_damped(p.kp),
+                            segments: k0,
+                            motion_time: d.motion_time(),
+                            stretch: 1.0,
+                            feasible: p.feasible,
+                            relative_margin: 1.0 - p.objective,
+                            binding_joint: p.binding_joint,
+                            kinematic_ok: true,
+                        })
+                        .collect();
+                    let best = run.record(chosen, &t.report, t.gains, k0, 1.0);
+                    gains = t.gains;
+                    let mut notes = vec![format!(
+                        "minimax (37) by pattern search in ln kp: objective {:.6} -> {:.6} in {} checks (final step {:.3})",
+                        t.start_objective, t.objective, t.checks, t.final_step
+                    )];
+                    if !t.feasible {
+                        notes.push("the optimum does not pass; later steps use its gains".into());
+                    }
+                    let rescued = best.feasible;
+                    if rescued {
+                        rescue = Some((step, best.clone(), t.report));
+                    }
+                    StepRecord {
+                        step,
+                        status: if rescued {
+                            StepStatus::Rescued
+                        } else {
+                            StepStatus::Failed
+                        },
+                        best: Some(best),
+                        tried,
+                        checks: t.checks,
+                        notes,
+                    }
+                }
+            }
+            FallbackStep::Segments => {
+                if let Some(why) = &hopeless_torque {
+                    skipped(step, why.clone())
+                } else if certain_workspace {
+                    skipped(
+                        step,
+                        "a point of the motion is outside the workspace: no segment count can prove it"
+                            .into(),
+                    )
+                } else if k0 >= plan.max_segments {
+                    skipped(
+                        step,
+                        format!("K = {k0} is already at the cap {}", plan.max_segments),
+                    )
+                } else {
+                    let mut tried = Vec::new();
+                    let mut k = k0;
+                    let before = run.checks;
+                    while k < plan.max_segments {
+                        k = (2 * k).min(plan.max_segments);
+                        let (a, r) = run.attempt(chosen, &base_stored, gains, k, 1.0)?;
+                        let pass = a.feasible;
+                        tried.push(a.clone());
+                        if pass {
+                            rescue = Some((step, a, r));
+                            break;
+                        }
+                    }
+                    step_record(step, tried, run.checks - before, Vec::new())
+                }
+            }
+            FallbackStep::OtherTrajectory => {
+                let end = resolved.end.expect("resolved");
+                let start = resolved.start.expect("resolved");
+                let ranked = rank_entries(entries, &end, Some(&start), &plan.metric);
+                let others: Vec<usize> = ranked
+                    .iter()
+                    .map(|(i, _)| *i)
+                    .filter(|i| *i != chosen)
+                    .take(plan.max_entries)
+                    .collect();
+                if others.is_empty() {
+                    skipped(step, "the library holds no other solved entry".into())
+                } else {
+                    let mut tried = Vec::new();
+                    let mut notes = Vec::new();
+                    let before = run.checks;
+                    for i in others {
+                        let stored = match StoredTrajectory::from_entry(&entries[i]) {
+                            Ok(s) => s,
+                            Err(e) => {
+                                notes.push(format!("entry {i} `{}` skipped: {e}", entries[i].name));
+                                continue;
+                            }
+                        };
+                        match run.attempt(i, &stored, gains, k0, 1.0) {
+                            Ok((a, r)) => {
+                                let pass = a.feasible;
+                                tried.push(a.clone());
+                                if pass {
+                                    rescue = Some((step, a, r));
+                                    break;
+                                }
+                            }
+                            Err(e) => notes.push(format!("entry {i} `{}` skipped: {e}", entries[i].name)),
+                        }
+                    }
+                    step_record(step, tried, run.checks - before, notes)
+                }
+            }
+            FallbackStep::Retime => {
+                let rs = &plan.retime;
+                if !(rs.max_stretch > 1.0) {
+                    skipped(step, "the largest stretch is 1".into())
+                } else {
+                    let before = run.checks;
+                    let mut tried = Vec::new();
+                    let mut lo = 1.0;
+                    let mut found: Option<(Attempt, Report)> = None;
+                    for k in 1..=rs.grid {
+                        let s = 1.0 + (rs.max_stretch - 1.0) * k as f64 / rs.grid as f64;
+                        let (a, r) = run.attempt(chosen, &base_stored, gains, k0, s)?;
+                        tried.push(a.clone());
+                        if a.feasible {
+                            found = Some((a, r));
+                            break;
+                        }
+                        lo = s;
+                    }
+                    if let Some((mut a, mut r)) = found {
+                        let mut hi = a.stretch;
+                        while hi - lo > rs.tolerance * lo {
+                            let mid = 0.5 * (lo + hi);
+                            let (m, mr) = run.attempt(chosen, &base_stored, gains, k0, mid)?;
+                            tried.push(m.clone());
+                            if m.feasible {
+                                hi = mid;
+                                (a, r) = (m, mr);
+                            } else {
+                                lo = mid;
+                            }
+                        }
+                        let notes = vec![format!(
+                            "smallest passing stretch {hi:.5} (t_h = {:.5} s); {lo:.5} fails",
+                            a.motion_time
+                        )];
+                        let mut rec = step_record(step, tried, run.checks - before, notes);
+                        rec.best = Some(a.clone());
+                        rescue = Some((step, a, r));
+                        rec
+                    } else {
+                        step_record(step, tried, run.checks - before, Vec::new())
+                    }
+                }
+            }
+        };
+        out.steps.push(rec);
+        if rescue.is_some() {
+            break;
+        }
+    }
+    out.checks = run.checks;
+    if let Some((step, a, r)) = rescue {
+        out.feasible = true;
+        out.rescued_by = Some(step);
+        out.accepted = Some(a);
+        out.report = Some(r);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A nonsmooth minimax shaped like the paper-bound gain objective: per interval n,
+    /// A_n + B max_i u_i + C_n (max_i v_i)^2 with a feedback term u_i = a_i e^(x_i / 4)
+    /// rising and an error-rate term v_i = b_i e^(-x_i / 4) falling in x_i = ln kp_i. Brute
+    /// force over a fine grid is the reference.
+    #[test]
+    fn pattern_search_reaches_the_brute_force_minimax_of_a_gain_shaped_max() {
+        let f = |x: &[f64; 3]| {
+            let u = (0..3)
+                .map(|i| [1.0, 1.3, 0.8][i] * (x[i] / 4.0).exp())
+                .fold(0.0, f64::max);
+            let v = (0..3)
+                .map(|i| [2.0, 1.1, 2.6][i] * (-x[i] / 4.0).exp())
+                .fold(0.0, f64::max);
+            [(0.5, 0.3), (0.9, 0.1), (0.2, 0.45)]
+                .iter()
+                .map(|(a, c)| a + 1.0 * u + c * v * v)
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        let (lo, hi) = ([-2.0; 3], [2.0; 3]);
+        let (x, fx, evals, step) = pattern_search(f, [0.0; 3], lo, hi, 2.0, 1e-3, 500);
+        let n = 121;
+        let mut grid = f64::INFINITY;
+        for i in 0..n {
+            for j in 0..n {
+                for k in 0..n {
+                    let g = |m: usize| -2.0 + 4.0 * m as f64 / (n - 1) as f64;
+                    grid = grid.min(f(&[g(i), g(j), g(k)]));
+                }
+            }
+        }
+        eprintln!("pattern search {fx:.6} at {x:?} in {evals} evaluations (step {step:.1e}); grid {grid:.6}");
+        assert!(fx <= grid + 1e-4, "{fx} vs {grid}");
+    }
+
+    #[test]
+    fn pattern_search_stays_in_the_box_and_finds_a_vertex_of_a_monotone_function() {
+        let f = |x: &[f64; 3]| -(x[0] + 2.0 * x[1] + 3.0 * x[2]);
+        let (x, fx, evals, _) = pattern_search(f, [0.0; 3], [-1.0; 3], [1.0; 3], 1.0, 0.1, 100);
+        assert_eq!(x, [1.0; 3]);
+        assert_eq!(fx, -6.0);
+        // start, the sweep to the vertex (3), the polls back from it (2: the third is a
+        // point of the sweep), then three polls per halving (0.5, 0.25, 0.125)
+        assert_eq!(evals, 1 + 3 + 2 + 3 * 3);
+    }
+
+    #[test]
+    fn plans_from_a_command_line() {
+        use FallbackStep::*;
+        assert_eq!(
+            FallbackPlan::from_cli(None, false).unwrap().steps,
+            vec![Gains, Segments, OtherTrajectory]
+        );
+        assert_eq!(
+            FallbackPlan::from_cli(None, true).unwrap().steps,
+            vec![Gains, Segments, OtherTrajectory, Retime]
+        );
+        assert!(
+            FallbackPlan::from_cli(Some("none"), false)
+                .unwrap()
+                .steps
+                .is_empty()
+        );
+        assert_eq!(
+            FallbackPlan::from_cli(Some("none"), true).unwrap().steps,
+            vec![Retime]
+        );
+        assert_eq!(
+            FallbackPlan::from_cli(Some("other-trajectory, gains"), false)
+                .unwrap()
+                .steps,
+            vec![OtherTrajectory, Gains]
+        );
+        assert_eq!(
+            FallbackPlan::from_cli(Some("retime,segments"), true)
+                .unwrap()
+                .steps,
+            vec![Retime, Segments]
+        );
+        assert_eq!(
+            FallbackPlan::from_cli(Some("retime"), false),
+            Err(PlanError::RetimeNotAllowed)
+        );
+        assert_eq!(
+            FallbackPlan::from_cli(Some("gains,gains"), false),
+            Err(PlanError::Duplicate(Gains))
+        );
+        assert_eq!(
+            FallbackPlan::from_cli(Some("none,gains"), false),
+            Err(PlanError::NoneWithSteps)
+        );
+        assert_eq!(FallbackPlan::from_cli(Some(""), false), Err(PlanError::Empty));
+        assert_eq!(
+            FallbackPlan::from_cli(Some("gain"), false),
+            Err(PlanError::UnknownStep("gain".into()))
+        );
+        for s in FallbackStep::ALL {
+            assert_eq!(s.name().parse::<FallbackStep>().unwrap(), s);
+            assert_eq!(serde_json_name(s), s.name());
+        }
+        assert!(
+            FallbackPlan::paper()
+                .allow_retime(true)
+                .allow_retime(false)
+                .steps
+                .len()
+                == 3
+        );
+    }
+
+    /// serde's kebab-case and `name` must agree (the CLI prints one, JSON has the other).
+    fn serde_json_name(s: FallbackStep) -> String {
+        serde_json::to_string(&s).unwrap().trim_matches('"').to_string()
+    }
+}
