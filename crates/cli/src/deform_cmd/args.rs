@@ -129,6 +129,17 @@ pub struct DeformArgs {
     /// A simulated torque above its bound is a VIOLATION (exit 1: the bound is wrong).
     #[arg(long)]
     pub simulate: bool,
+    /// When the check fails, the remedies to try in order (paper §V, end): a comma list of
+    /// `gains` (minimax (37) over kp with kv = 2 sqrt(kp)), `segments` (double K up to 256),
+    /// `other-trajectory` (the next entries by the selection metric), `retime` (stretch t_h,
+    /// needs --allow-retime), or `none`. [default: gains,segments,other-trajectory, then retime
+    /// when --allow-retime]
+    #[arg(long, value_name = "LIST")]
+    pub fallbacks: Option<String>,
+    /// Allow the retiming fallback: the smallest stretch s >= 1 of t_h that passes (the goal's
+    /// end velocity is kept, never scaled).
+    #[arg(long)]
+    pub allow_retime: bool,
     /// Draw the paper's Fig. 4/5 as SVG, one panel per joint: the per-interval sound bound as
     /// steps with the limit (linear axis) and the paper scalar (34) (right, log axis), the
     /// optimal and the deformation grid as dotted verticals, and with --simulate the simulated

@@ -21,6 +21,8 @@ pub enum EntryChoice {
     Nearest,
     /// By name, or by 0-based index when no entry has that name and it is a number.
     Named(String),
+    /// By 0-based index (a fallback's accepted entry).
+    Index(usize),
 }
 
 /// File format of --emit, from the file's extension.
@@ -70,6 +72,8 @@ pub struct DeformConfig {
     pub simulate: bool,
     /// --plot file, if asked for.
     pub plot: Option<PathBuf>,
+    /// The fallbacks to try when the check fails (--fallbacks, --allow-retime).
+    pub fallbacks: deform::fallback::FallbackPlan,
 }
 
 /// Three gains, each finite and > 0.
@@ -197,7 +201,10 @@ impl DeformConfig {
             .gains(Gains { kp, kv })
             .d_bar(d_bar)
             .bound_kind(bound_kind);
+        let fallbacks = deform::fallback::FallbackPlan::from_cli(a.fallbacks.as_deref(), a.allow_retime)
+            .map_err(|e| CliError::input(format!("--fallbacks: {e}")))?;
         Ok(Self {
+            fallbacks,
             robot: a.robot.clone(),
             library: a.library.clone(),
             goal,

@@ -29,6 +29,8 @@ struct Document<'a> {
     emit: Option<&'a Emitted>,
     #[serde(skip_serializing_if = "Option::is_none")]
     plot: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    fallback: Option<&'a deform::fallback::FallbackOutcome>,
 }
 
 /// The pretty-printed document.
@@ -37,6 +39,7 @@ pub fn document(
     sim: Option<&Simulation>,
     sim_skipped: Option<&str>,
     emitted: Option<&Emitted>,
+    fallback: Option<&deform::fallback::FallbackOutcome>,
     cfg: &DeformConfig,
     exit_code: i32,
 ) -> Result<String, CliError> {
@@ -55,6 +58,7 @@ pub fn document(
         simulation,
         emit: emitted,
         plot: cfg.plot.as_ref().map(|p| p.display().to_string()),
+        fallback,
     };
     serde_json::to_string_pretty(&doc).map_err(err)
 }

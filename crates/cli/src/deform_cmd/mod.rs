@@ -27,7 +27,41 @@ use deform::JointSampler;
 /// Runs `deform` and returns its exit code.
 pub fn run(args: &DeformArgs) -> Result<i32, CliError> {
     let cfg = DeformConfig::from_args(args)?;
-    let q = query::run_query(&cfg)?;
+    let mut q = query::run_query(&cfg)?;
+    // When the check fails, the paper's remedies (then retiming when allowed); a rescue
+    // re-runs the query with the accepted parameters, so every output below shows the
+    // motion that may be started.
+    let mut fallback = None;
+    let mut cfg = cfg;
+    if !q.report.feasible && !cfg.fallbacks.steps.is_empty() {
+        let outcome = deform::fallback::run_fallbacks(
+            &q.arm,
+            &q.entries,
+            q.header.entry.index,
+            &cfg.goal(),
+            &cfg.settings,
+            &cfg.fallbacks,
+        )
+        .map_err(|e| CliError::internal(format!("fallbacks: {e}")))?;
+        if let (Some(a), Some(_)) = (&outcome.accepted, outcome.rescued_by) {
+            let mut rescued = cfg.clone();
+            rescued.entry = config::EntryChoice::Index(a.entry);
+            rescued.start = outcome.goal.start;
+            rescued.goal = outcome.goal.end.unwrap_or(cfg.goal);
+            rescued.motion_time = Some(a.motion_time);
+            rescued.settings = rescued.settings.clone().gains(a.gains).segments(a.segments);
+            q = query::run_query(&rescued)?;
+            if !q.report.feasible {
+                return Err(CliError::internal(
+                    "a fallback's accepted parameters did not pass when re-checked; this is a bug",
+                ));
+            }
+            cfg = rescued;
+        }
+        fallback = Some(outcome);
+    }
+    let q = q;
+    let cfg = cfg;
     let deformed = q.deformed(&cfg)?;
 
     let simulation = if cfg.simulate && q.report.kinematic_ok {
@@ -83,6 +117,7 @@ pub fn run(args: &DeformArgs) -> Result<i32, CliError> {
             simulation.as_ref(),
             sim_skipped.as_deref(),
             emitted.as_ref(),
+            fallback.as_ref(),
             &cfg,
             code,
         )?;
@@ -103,6 +138,9 @@ pub fn run(args: &DeformArgs) -> Result<i32, CliError> {
         }
         if let Some(p) = &cfg.plot {
             extra.push_str(&format!("plot written to {}\n", p.display()));
+        }
+        if let Some(f) = &fallback {
+            extra.push_str(&text::fallback_lines(f));
         }
         print!("{}", text::render(&q, &extra));
     }

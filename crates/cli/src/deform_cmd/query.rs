@@ -134,6 +134,8 @@ pub struct Query {
     pub report: Report,
     /// Header facts.
     pub header: Header,
+    /// The library's entries (the fallbacks deform others).
+    pub entries: Vec<library::Entry>,
 }
 
 /// The flag a boundary refers to.
@@ -234,6 +236,12 @@ fn select(cfg: &DeformConfig, lib: &Library) -> Result<(usize, &'static str), Cl
                 CliError::input(format!("{path}: no solved entry to deform; re-bake the library"))
             })?;
             return Ok((i, "nearest"));
+        }
+        EntryChoice::Index(i) if *i < lib.entries.len() => *i,
+        EntryChoice::Index(i) => {
+            return Err(CliError::internal(format!(
+                "entry index {i} is outside the library"
+            )));
         }
         EntryChoice::Named(name) => match lib.entries.iter().position(|e| &e.name == name) {
             Some(i) => i,
@@ -362,6 +370,7 @@ pub fn run_query(cfg: &DeformConfig) -> Result<Query, CliError> {
         checker,
         report,
         header,
+        entries: lib.entries,
     })
 }
 

@@ -312,3 +312,34 @@ pub fn render(q: &Query, extra: &str) -> String {
     let _ = writeln!(s, "{}", verdict_line(r, h));
     s
 }
+
+/// The fallback lines of the text output: each step as it ran, then the outcome.
+pub fn fallback_lines(f: &deform::fallback::FallbackOutcome) -> String {
+    let mut s = String::from("\nfallbacks (the base check failed):\n");
+    for st in &f.steps {
+        let best = st.best.as_ref().map_or("nothing to try".to_string(), |b| {
+            format!(
+                "best margin {:+.2} % (entry {}, K = {}, kp = [{:.0}, {:.0}, {:.0}], t_h = {:.4} s)",
+                100.0 * b.relative_margin,
+                b.entry,
+                b.segments,
+                b.gains.kp[0],
+                b.gains.kp[1],
+                b.gains.kp[2],
+                b.motion_time
+            )
+        });
+        let _ = writeln!(
+            s,
+            "  {:<17} {:?}: {} checks, {best}",
+            st.step.to_string(),
+            st.status,
+            st.checks
+        );
+        for n in &st.notes {
+            let _ = writeln!(s, "    note: {n}");
+        }
+    }
+    let _ = writeln!(s, "fallback: {}", f.summary());
+    s
+}
