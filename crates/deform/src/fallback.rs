@@ -448,8 +448,9 @@ pub struct FallbackOutcome {
     pub decided_by: BoundKind,
     /// The base query.
     pub base: Attempt,
-    /// The base deformation's undisturbed torque peak (`None` when IK failed at every
-    /// sample); a lower bound on the sound objective of the gain search.
+    /// The base deformation's undisturbed torque peak, computed when the base check fails
+    /// (`None` when it passed or IK failed at every sample); a lower bound on the sound
+    /// objective of the gain search.
     pub undisturbed: Option<Peak>,
     /// The step that rescued the motion (`None` if the base passed or nothing did).
     pub rescued_by: Option<FallbackStep>,
@@ -792,18 +793,35 @@ pub fn undisturbed_peak(arm: &Planar3, deformed: &Deformed<'_>, samples: usize) 
     peak
 }
 
-/// Runs the checks of a plan (see the [module docs](self)).
+/// A rescue: the passing attempt and its report.
+type Rescue = Option<(Attempt, Report)>;
+
+/// The state of one [`run_fallbacks`]: the query resolved on the chosen entry, and what the
+/// steps carry forward (the gains).
 struct Runner<'a> {
     arm: &'a Planar3,
     entries: &'a [Entry],
     constants: Arc<WorkspaceConstants>,
     settings: &'a Settings,
+    plan: &'a FallbackPlan,
+    /// The chosen entry and its deformation for the goal.
+    chosen: usize,
+    stored: &'a StoredTrajectory,
+    deformed: Deformed<'a>,
+    /// The goal with every boundary state and t_h explicit.
     goal: Goal,
+    /// The gains later steps use (the base's until the gain step ran).
+    gains: Gains,
+    /// Why gains and K cannot help, when the sound pruning applies.
+    hopeless: Option<String>,
+    /// The base check's workspace proof failed / a sampled point is outside it.
+    kinematic_failed: bool,
+    certain_workspace: bool,
     checks: usize,
 }
 
 impl Runner<'_> {
-    /// One check of `stored` (entry `entry`) with these gains, K and stretch of t_h.
+    /// One check of `stored` (library entry `entry`) with these gains, K and stretch of t_h.
     fn attempt(
         &mut self,
         entry: usize,
@@ -835,6 +853,203 @@ impl Runner<'_> {
             kinematic_ok: report.kinematic_ok,
         }
     }
+
+    /// Runs one step of the plan.
+    fn step(&mut self, step: FallbackStep) -> Result<(StepRecord, Rescue), DeformError> {
+        match step {
+            FallbackStep::Gains => self.gains_step(),
+            FallbackStep::Segments => self.segments_step(),
+            FallbackStep::OtherTrajectory => self.other_step(),
+            FallbackStep::Retime => self.retime_step(),
+        }
+    }
+
+    /// (37) on the chosen entry at the base K; its optimum's gains carry forward.
+    fn gains_step(&mut self) -> Result<(StepRecord, Rescue), DeformError> {
+        let step = FallbackStep::Gains;
+        if let Some(why) = &self.hopeless {
+            return Ok((skipped(step, why.clone()), None));
+        }
+        if self.kinematic_failed {
+            let why = "the workspace proof failed: the gains do not change the motion's path";
+            return Ok((skipped(step, why.into()), None));
+        }
+        let k0 = self.settings.segments;
+        let s = self.settings.clone().gains(self.gains);
+        let t = tune_gains(self.arm, &self.deformed, &s, &self.plan.gains)?;
+        self.checks += t.checks;
+        let tried: Vec<Attempt> = t
+            .trace
+            .iter()
+            .map(|p| Attempt {
+                entry: self.chosen,
+                entry_name: self.entries[self.chosen].name.clone(),
+                gains: critically_damped(p.kp),
+                segments: k0,
+                motion_time: self.deformed.motion_time(),
+                stretch: 1.0,
+                feasible: p.feasible,
+                relative_margin: 1.0 - p.objective,
+                binding_joint: p.binding_joint,
+                kinematic_ok: true,
+            })
+            .collect();
+        let best = self.record(self.chosen, &t.report, t.gains, k0, 1.0);
+        self.gains = t.gains;
+        let mut notes = vec![format!(
+            "minimax (37) by pattern search in ln kp: objective {:.6} -> {:.6} in {} checks (final step {:.3})",
+            t.start_objective, t.objective, t.checks, t.final_step
+        )];
+        if !t.feasible {
+            notes.push("the optimum does not pass; later steps use its gains".into());
+        }
+        let rescued = best.feasible;
+        let rec = StepRecord {
+            step,
+            status: if rescued {
+                StepStatus::Rescued
+            } else {
+                StepStatus::Failed
+            },
+            best: Some(best.clone()),
+            tried,
+            checks: t.checks,
+            notes,
+        };
+        Ok((rec, rescued.then_some((best, t.report))))
+    }
+
+    /// K doubled up to the cap, on the chosen entry with the current gains.
+    fn segments_step(&mut self) -> Result<(StepRecord, Rescue), DeformError> {
+        let step = FallbackStep::Segments;
+        let (k0, cap) = (self.settings.segments, self.plan.max_segments);
+        if let Some(why) = &self.hopeless {
+            return Ok((skipped(step, why.clone()), None));
+        }
+        if self.certain_workspace {
+            let why = "a point of the motion is outside the workspace: no segment count can prove it";
+            return Ok((skipped(step, why.into()), None));
+        }
+        if k0 >= cap {
+            return Ok((
+                skipped(step, format!("K = {k0} is already at the cap {cap}")),
+                None,
+            ));
+        }
+        let before = self.checks;
+        let mut tried = Vec::new();
+        let mut k = k0;
+        while k < cap {
+            k = (2 * k).min(cap);
+            let (a, r) = self.attempt(self.chosen, self.stored, self.gains, k, 1.0)?;
+            tried.push(a.clone());
+            if a.feasible {
+                return Ok((
+                    step_record(step, tried, self.checks - before, Vec::new()),
+                    Some((a, r)),
+                ));
+            }
+        }
+        Ok((step_record(step, tried, self.checks - before, Vec::new()), None))
+    }
+
+    /// The next entries by the selection metric, at the base K with the current gains.
+    fn other_step(&mut self) -> Result<(StepRecord, Rescue), DeformError> {
+        let step = FallbackStep::OtherTrajectory;
+        let (end, start) = (
+            self.goal.end.expect("resolved"),
+            self.goal.start.expect("resolved"),
+        );
+        let others: Vec<usize> = rank_entries(self.entries, &end, Some(&start), &self.plan.metric)
+            .into_iter()
+            .map(|(i, _)| i)
+            .filter(|i| *i != self.chosen)
+            .take(self.plan.max_entries)
+            .collect();
+        if others.is_empty() {
+            return Ok((
+                skipped(step, "the library holds no other solved entry".into()),
+                None,
+            ));
+        }
+        let k0 = self.settings.segments;
+        let before = self.checks;
+        let mut tried = Vec::new();
+        let mut notes = Vec::new();
+        for i in others {
+            let name = &self.entries[i].name;
+            // a malformed entry is noted, not fatal: the others may still rescue
+            let stored = match StoredTrajectory::from_entry(&self.entries[i]) {
+                Ok(s) => s,
+                Err(e) => {
+                    notes.push(format!("entry {i} `{name}` skipped: {e}"));
+                    continue;
+                }
+            };
+            match self.attempt(i, &stored, self.gains, k0, 1.0) {
+                Ok((a, r)) => {
+                    tried.push(a.clone());
+                    if a.feasible {
+                        return Ok((
+                            step_record(step, tried, self.checks - before, notes),
+                            Some((a, r)),
+                        ));
+                    }
+                }
+                Err(e) => notes.push(format!("entry {i} `{}` skipped: {e}", self.entries[i].name)),
+            }
+        }
+        Ok((step_record(step, tried, self.checks - before, notes), None))
+    }
+
+    /// The smallest passing stretch of t_h: scan, then bisection ([`RetimeSearch`]).
+    fn retime_step(&mut self) -> Result<(StepRecord, Rescue), DeformError> {
+        let step = FallbackStep::Retime;
+        let rs = self.plan.retime.clone();
+        if !(rs.max_stretch > 1.0) {
+            return Ok((skipped(step, "the largest stretch is 1".into()), None));
+        }
+        let k0 = self.settings.segments;
+        let before = self.checks;
+        let mut tried = Vec::new();
+        // s = 1 is the base query (with the current gains it failed too, or the gain step
+        // would have rescued it)
+        let mut lo = 1.0;
+        let mut found = None;
+        for k in 1..=rs.grid {
+            let s = 1.0 + (rs.max_stretch - 1.0) * k as f64 / rs.grid as f64;
+            let (a, r) = self.attempt(self.chosen, self.stored, self.gains, k0, s)?;
+            tried.push(a.clone());
+            if a.feasible {
+                found = Some((a, r));
+                break;
+            }
+            lo = s;
+        }
+        let Some((mut a, mut r)) = found else {
+            return Ok((step_record(step, tried, self.checks - before, Vec::new()), None));
+        };
+        let mut hi = a.stretch;
+        while hi - lo > rs.tolerance * lo {
+            let mid = 0.5 * (lo + hi);
+            let (m, mr) = self.attempt(self.chosen, self.stored, self.gains, k0, mid)?;
+            tried.push(m.clone());
+            if m.feasible {
+                hi = mid;
+                (a, r) = (m, mr);
+            } else {
+                lo = mid;
+            }
+        }
+        let notes = vec![format!(
+            "smallest passing stretch {hi:.5} (t_h = {:.5} s); {lo:.5} fails",
+            a.motion_time
+        )];
+        let mut rec = step_record(step, tried, self.checks - before, notes);
+        // the passing end of the final bracket, not the scan's first pass
+        rec.best = Some(a.clone());
+        Ok((rec, Some((a, r))))
+    }
 }
 
 /// A step's record from its attempts: rescued by the first passing one, else failed with the
@@ -861,6 +1076,7 @@ fn step_record(step: FallbackStep, tried: Vec<Attempt>, checks: usize, notes: Ve
     }
 }
 
+/// The record of a step that did not run, and why.
 fn skipped(step: FallbackStep, why: String) -> StepRecord {
     StepRecord {
         step,
@@ -878,6 +1094,8 @@ fn skipped(step: FallbackStep, why: String) -> StepRecord {
 /// `goal` is the query as given: missing boundary states and motion time are taken from the
 /// chosen entry (time-scaled) and then held fixed for every entry and stretch, so every check
 /// solves the same task. `settings` are the base settings (K, gains, d_bar, bound kind, ...).
+/// The workspace constants come from [`WorkspaceConstants::cached`] (install a library's
+/// stored constants first to skip their computation).
 ///
 /// Errors are the base query's (a malformed goal or setting, a failed or malformed chosen
 /// entry) and an invalid plan; another entry that cannot be prepared is noted and skipped.
@@ -897,30 +1115,36 @@ pub fn run_fallbacks(
             problem: "must be an index into the library's entries",
         });
     };
-    let base_stored = StoredTrajectory::from_entry(entry)?;
-    let d = retarget(arm, &base_stored, goal)?;
+    let stored = StoredTrajectory::from_entry(entry)?;
+    let deformed = retarget(arm, &stored, goal)?;
     let resolved = Goal {
-        start: Some(d.start()),
-        end: Some(d.end()),
-        motion_time: Some(d.motion_time()),
+        start: Some(deformed.start()),
+        end: Some(deformed.end()),
+        motion_time: Some(deformed.motion_time()),
     };
     let mut run = Runner {
         arm,
         entries,
         constants: WorkspaceConstants::cached(arm),
         settings,
+        plan,
+        chosen,
+        stored: &stored,
+        deformed,
         goal: resolved,
+        gains: settings.gains,
+        hopeless: None,
+        kinematic_failed: false,
+        certain_workspace: false,
         checks: 0,
     };
-    let k0 = settings.segments;
-    let (base, base_report) = run.attempt(chosen, &base_stored, settings.gains, k0, 1.0)?;
-    let undisturbed = undisturbed_peak(arm, &d, plan.peak_samples);
+    let (base, base_report) = run.attempt(chosen, &stored, settings.gains, settings.segments, 1.0)?;
     let mut out = FallbackOutcome {
         feasible: base.feasible,
         goal: resolved,
         decided_by: settings.bound_kind,
         base: base.clone(),
-        undisturbed,
+        undisturbed: None,
         rescued_by: None,
         accepted: None,
         steps: Vec::new(),
@@ -934,11 +1158,14 @@ pub fn run_fallbacks(
         return Ok(out);
     }
     // sound pruning: the motion itself is beyond a limit, or its path is not in the workspace
-    let certain_workspace = matches!(
+    let undisturbed = undisturbed_peak(arm, &run.deformed, plan.peak_samples);
+    out.undisturbed = undisturbed;
+    run.kinematic_failed = !base_report.kinematic_ok;
+    run.certain_workspace = matches!(
         base_report.verdict,
         crate::Verdict::Workspace { certain: true, .. }
     );
-    let hopeless_torque = match undisturbed {
+    run.hopeless = match undisturbed {
         Some(p) if plan.prune && settings.bound_kind == BoundKind::Sound && p.ratio > 1.0 + 1e-9 => {
             Some(format!(
                 "the undisturbed motion needs {:.3} x joint {}'s limit at t = {:.4} s: no gains and no segment count can pass",
@@ -949,193 +1176,18 @@ pub fn run_fallbacks(
         }
         _ => None,
     };
-    let mut gains = settings.gains;
-    let mut rescue: Option<(FallbackStep, Attempt, Report)> = None;
     for &step in &plan.steps {
-        let rec = match step {
-            FallbackStep::Gains => {
-                if let Some(why) = &hopeless_torque {
-                    skipped(step, why.clone())
-                } else if !base_report.kinematic_ok {
-                    skipped(
-                        step,
-                        "the workspace proof failed: the gains do not change the motion's path".into(),
-                    )
-                } else {
-                    let s = settings.clone().gains(gains);
-                    let t = tune_gains(arm, &d, &s, &plan.gains)?;
-                    run.checks += t.checks;
-                    let tried: Vec<Attempt> = t
-                        .trace
-                        .iter()
-                        .map(|p| Attempt {
-                            entry: chosen,
-                            entry_name: entry.name.clone(),
-                            gains: critically_damped(p.kp),
-                            segments: k0,
-                            motion_time: d.motion_time(),
-                            stretch: 1.0,
-                            feasible: p.feasible,
-                            relative_margin: 1.0 - p.objective,
-                            binding_joint: p.binding_joint,
-                            kinematic_ok: true,
-                        })
-                        .collect();
-                    let best = run.record(chosen, &t.report, t.gains, k0, 1.0);
-                    gains = t.gains;
-                    let mut notes = vec![format!(
-                        "minimax (37) by pattern search in ln kp: objective {:.6} -> {:.6} in {} checks (final step {:.3})",
-                        t.start_objective, t.objective, t.checks, t.final_step
-                    )];
-                    if !t.feasible {
-                        notes.push("the optimum does not pass; later steps use its gains".into());
-                    }
-                    let rescued = best.feasible;
-                    if rescued {
-                        rescue = Some((step, best.clone(), t.report));
-                    }
-                    StepRecord {
-                        step,
-                        status: if rescued {
-                            StepStatus::Rescued
-                        } else {
-                            StepStatus::Failed
-                        },
-                        best: Some(best),
-                        tried,
-                        checks: t.checks,
-                        notes,
-                    }
-                }
-            }
-            FallbackStep::Segments => {
-                if let Some(why) = &hopeless_torque {
-                    skipped(step, why.clone())
-                } else if certain_workspace {
-                    skipped(
-                        step,
-                        "a point of the motion is outside the workspace: no segment count can prove it"
-                            .into(),
-                    )
-                } else if k0 >= plan.max_segments {
-                    skipped(
-                        step,
-                        format!("K = {k0} is already at the cap {}", plan.max_segments),
-                    )
-                } else {
-                    let mut tried = Vec::new();
-                    let mut k = k0;
-                    let before = run.checks;
-                    while k < plan.max_segments {
-                        k = (2 * k).min(plan.max_segments);
-                        let (a, r) = run.attempt(chosen, &base_stored, gains, k, 1.0)?;
-                        let pass = a.feasible;
-                        tried.push(a.clone());
-                        if pass {
-                            rescue = Some((step, a, r));
-                            break;
-                        }
-                    }
-                    step_record(step, tried, run.checks - before, Vec::new())
-                }
-            }
-            FallbackStep::OtherTrajectory => {
-                let end = resolved.end.expect("resolved");
-                let start = resolved.start.expect("resolved");
-                let ranked = rank_entries(entries, &end, Some(&start), &plan.metric);
-                let others: Vec<usize> = ranked
-                    .iter()
-                    .map(|(i, _)| *i)
-                    .filter(|i| *i != chosen)
-                    .take(plan.max_entries)
-                    .collect();
-                if others.is_empty() {
-                    skipped(step, "the library holds no other solved entry".into())
-                } else {
-                    let mut tried = Vec::new();
-                    let mut notes = Vec::new();
-                    let before = run.checks;
-                    for i in others {
-                        let stored = match StoredTrajectory::from_entry(&entries[i]) {
-                            Ok(s) => s,
-                            Err(e) => {
-                                notes.push(format!("entry {i} `{}` skipped: {e}", entries[i].name));
-                                continue;
-                            }
-                        };
-                        match run.attempt(i, &stored, gains, k0, 1.0) {
-                            Ok((a, r)) => {
-                                let pass = a.feasible;
-                                tried.push(a.clone());
-                                if pass {
-                                    rescue = Some((step, a, r));
-                                    break;
-                                }
-                            }
-                            Err(e) => notes.push(format!("entry {i} `{}` skipped: {e}", entries[i].name)),
-                        }
-                    }
-                    step_record(step, tried, run.checks - before, notes)
-                }
-            }
-            FallbackStep::Retime => {
-                let rs = &plan.retime;
-                if !(rs.max_stretch > 1.0) {
-                    skipped(step, "the largest stretch is 1".into())
-                } else {
-                    let before = run.checks;
-                    let mut tried = Vec::new();
-                    let mut lo = 1.0;
-                    let mut found: Option<(Attempt, Report)> = None;
-                    for k in 1..=rs.grid {
-                        let s = 1.0 + (rs.max_stretch - 1.0) * k as f64 / rs.grid as f64;
-                        let (a, r) = run.attempt(chosen, &base_stored, gains, k0, s)?;
-                        tried.push(a.clone());
-                        if a.feasible {
-                            found = Some((a, r));
-                            break;
-                        }
-                        lo = s;
-                    }
-                    if let Some((mut a, mut r)) = found {
-                        let mut hi = a.stretch;
-                        while hi - lo > rs.tolerance * lo {
-                            let mid = 0.5 * (lo + hi);
-                            let (m, mr) = run.attempt(chosen, &base_stored, gains, k0, mid)?;
-                            tried.push(m.clone());
-                            if m.feasible {
-                                hi = mid;
-                                (a, r) = (m, mr);
-                            } else {
-                                lo = mid;
-                            }
-                        }
-                        let notes = vec![format!(
-                            "smallest passing stretch {hi:.5} (t_h = {:.5} s); {lo:.5} fails",
-                            a.motion_time
-                        )];
-                        let mut rec = step_record(step, tried, run.checks - before, notes);
-                        rec.best = Some(a.clone());
-                        rescue = Some((step, a, r));
-                        rec
-                    } else {
-                        step_record(step, tried, run.checks - before, Vec::new())
-                    }
-                }
-            }
-        };
+        let (rec, rescue) = run.step(step)?;
         out.steps.push(rec);
-        if rescue.is_some() {
+        if let Some((a, r)) = rescue {
+            out.feasible = true;
+            out.rescued_by = Some(step);
+            out.accepted = Some(a);
+            out.report = Some(r);
             break;
         }
     }
     out.checks = run.checks;
-    if let Some((step, a, r)) = rescue {
-        out.feasible = true;
-        out.rescued_by = Some(step);
-        out.accepted = Some(a);
-        out.report = Some(r);
-    }
     Ok(out)
 }
 
