@@ -41,6 +41,18 @@ fn none_scenarios(library: &str) -> Vec<(String, [f64; 6], f64, f64)> {
         .collect()
 }
 
+/// CPU time of this process so far (s), from /proc/self/stat (utime + stime at 100 ticks per
+/// second): on a loaded machine wall time counts the time spent waiting for a core, CPU time
+/// does not. `None` off Linux.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // the fields after the parenthesised command name
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn bench(c: &mut Criterion) {
     let arm = fixture::arm();
     let (source, entries) = fixture::entries(&arm);
@@ -58,6 +70,19 @@ fn bench(c: &mut Criterion) {
         eprintln!("{name}: {} checks; {}", out.checks, out.summary());
         for s in &out.steps {
             eprintln!("  {}: {:?}, {} checks", s.step, s.status, s.checks);
+        }
+        // CPU time per run, robust to waiting for a core on a loaded machine
+        let reps = 40;
+        let (c0, t0) = (cpu_seconds(), std::time::Instant::now());
+        for _ in 0..reps {
+            black_box(run_fallbacks(&arm, &entries, chosen, &goal, &settings, &plan).unwrap());
+        }
+        let wall = t0.elapsed().as_secs_f64() * 1e3 / reps as f64;
+        if let (Some(a), Some(b)) = (c0, cpu_seconds()) {
+            eprintln!(
+                "  whole plan: {:.1} ms CPU, {wall:.1} ms wall per run (mean of {reps})",
+                (b - a) * 1e3 / reps as f64
+            );
         }
         // the steps one by one, to see where the time goes
         for step in &plan.steps {

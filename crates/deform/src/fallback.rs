@@ -36,11 +36,12 @@
 //! Every step starts from the base query (the chosen entry, the base K, the goal's t_h) and
 //! varies its own parameter only, with one exception: the gains found by the gain step (when
 //! it ran earlier in the plan) are used by every later step. The gains cost nothing at check
-//! time and the minimax optimum is, by construction, no worse than the base gains at the base
-//! K. K is not carried: its best value is the cap, and a check costs time in proportion to
-//! the grid (K = 256 is about six times K = 16), which would multiply the cost of the other
-//! entries and of the retiming scan. The accepted parameters are always reported in full
-//! ([`Attempt`]), so which combination passed is never implicit.
+//! time and the minimax optimum is, by construction, no worse than the search's start (the
+//! base kp clamped into the box, critically damped) at the base K. K is not carried: its best
+//! value is the cap, and a check costs time in proportion to the grid (K = 256 is about six
+//! times K = 16), which would multiply the cost of the other entries and of the retiming
+//! scan. The accepted parameters are always reported in full ([`Attempt`]): a motion rescued
+//! after the gain step must run with the accepted gains.
 //!
 //! # Pruning (sound)
 //!
@@ -49,15 +50,40 @@
 //! inverse dynamics of the desired motion. So if that undisturbed torque exceeds a limit at a
 //! sampled instant ([`undisturbed_peak`]), no gains and no segment count can make the sound
 //! check pass, and [`FallbackPlan::prune`] (default on) skips those two steps (only another
-//! trajectory or another motion time changes the motion). Likewise a failed workspace proof
-//! does not depend on the gains. Skipped steps say why.
+//! trajectory or another motion time changes the motion). Likewise the workspace proof does
+//! not depend on the gains, and a point of the motion found outside the workspace cannot be
+//! proven inside by more segments. Skipped steps say why.
+//!
+//! # What the minimax (37) does on planar3 (tests/fallback.rs)
+//!
+//! On the `shipped-gains` scenario of `configs/scenarios.toml` (end velocity 1.6 times
+//! paper-deform's, d_bar = 0.2, shipped library):
+//!
+//! * sound bound: the objective falls monotonically along kp = lambda x paper,
+//!   1.1042 (lambda = 0.25), 1.0433, 1.0105 (the paper's gains), 0.9922, 0.9817 (lambda = 4);
+//!   |u_3| stays 24.99 rad/s^2 for every kp while |e_3| goes from 9.4e-2 to 5.8e-3 rad. The
+//!   search ends at kp_max = 4 x paper in 16 checks, equal to the 7^3 grid's minimum: the
+//!   margin rises from -1.05 % to +1.83 % of joint 3's limit. Gains move the sound margin by
+//!   at most a few per cent at d_bar = 0.2 (about 0.1 % at d_bar = 0.01).
+//! * paper bound (32)/(34): a real but tiny trade-off, 1294858.5 at the paper's gains to
+//!   1294820.2 (in units of the smallest limit: the paper's scalar is about 2e6 N m on this
+//!   robot, never feasible) at kp = (3256, 3080, 3364), interior in kp_1 and kp_2, in 52
+//!   checks; the 7^3 grid's best is 1294827.0.
 //!
 //! # Cost
 //!
-//! A check of the paper's N = 40 trajectory at K = 16 costs about 0.2 ms (release). The gain
-//! step spends 15-25 checks, the segments step about 12 K = 16 equivalents (K = 32 ... 256),
-//! each other entry one, the retiming scan [`RetimeSearch::grid`] plus about eight for the
-//! bisection. `benches/fallback.rs` measures the worst case (every step tried, none passes).
+//! A check of the paper's N = 40 trajectory at K = 16 costs about 0.2 ms on a quiet core
+//! (release), several times more for the large deformations that fail (more bisection). The
+//! gain step spends about 16 checks under the sound bound (about 50 under the paper's), the
+//! segments step four (K = 32 ... 256, about 12 K = 16 equivalents), each other entry one,
+//! the retiming scan [`RetimeSearch::grid`] plus about nine for the bisection.
+//! `benches/fallback.rs` measures the worst case, the `shipped-none` scenario (every step
+//! tried, none passes, nothing pruned): 37 checks; on the shared 2-core machine at a load
+//! average of 8-9, median 164 ms wall (124 ms mean wall, 50 ms CPU per run; the base check
+//! alone 2.8 ms wall), a failing check being ~1.3 ms CPU there (336 interval evaluations on
+//! 48 intervals). That is an order of magnitude above a 5 ms budget; the knobs are
+//! [`FallbackPlan`]'s caps (gain tolerance, `max_segments`, `max_entries`, the retiming
+//! grid) and the plan's steps, and the cost of one check.
 
 use crate::check::{BoundKind, Checker, Report, Settings};
 use crate::constants::WorkspaceConstants;
