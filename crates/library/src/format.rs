@@ -119,19 +119,49 @@ fn config() -> impl bincode::config::Config {
     bincode::config::standard().with_limit::<MAX_PAYLOAD>()
 }
 
+/// Decodes a payload with bincode's limit at most 8 times its length (and at least 64 KiB).
+///
+/// bincode allocates a string's bytes (`vec![0; len]`) before it reads them, checking `len`
+/// only against the limit: with a fixed limit of [`MAX_PAYLOAD`], a 9-byte payload whose
+/// checksum was fixed up made the decoder allocate 1 GiB. Only strings claim against the
+/// limit here (serde's sequences cap their preallocation at 1 MiB themselves), and their
+/// bytes are stored verbatim, so a limit of the payload's length never refuses a genuine
+/// library. The limit is a const generic, hence the tiers.
+fn decode_payload(payload: &[u8]) -> Result<(Library, usize), bincode::error::DecodeError> {
+    macro_rules! tiers {
+        ($($shift:literal),*) => {$(
+            if payload.len() <= 1usize << $shift {
+                let cfg = bincode::config::standard().with_limit::<{ 1usize << $shift }>();
+                return bincode::serde::decode_from_slice(payload, cfg);
+            }
+        )*};
+    }
+    tiers!(16, 19, 22, 25, 28, 30);
+    // from_bytes refuses payloads beyond MAX_PAYLOAD = 2^30 before decoding
+    Err(bincode::error::DecodeError::LimitExceeded)
+}
+
+/// Wraps an encoded payload in a header (magic, version, `fingerprint`, length, checksum).
+///
+/// [`to_bytes`] is this over the bincode payload of a library; tests and the fuzz target use
+/// it to build hostile payloads that pass the checksum and so reach the decoder.
+pub fn frame(fingerprint: &[u8; 32], payload: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
+    out.extend_from_slice(&MAGIC);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(fingerprint);
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    out.extend_from_slice(blake3::hash(payload).as_bytes());
+    out.extend_from_slice(payload);
+    out
+}
+
 /// Serialises a library to bytes (header + payload).
 pub fn to_bytes(lib: &Library) -> Vec<u8> {
     // Encoding plain data into a Vec cannot fail except on the size limit, which a
     // library of this scale never reaches; an error here is a bug, not an input fault.
     let payload = bincode::serde::encode_to_vec(lib, config()).expect("library payload encodes");
-    let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
-    out.extend_from_slice(&MAGIC);
-    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-    out.extend_from_slice(&lib.robot_fingerprint);
-    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    out.extend_from_slice(blake3::hash(&payload).as_bytes());
-    out.extend_from_slice(&payload);
-    out
+    frame(&lib.robot_fingerprint, &payload)
 }
 
 /// Parses bytes read from `path` (used in messages only).
@@ -184,8 +214,7 @@ pub fn from_bytes(bytes: &[u8], path: &str) -> Result<Library, LibraryError> {
     if blake3::hash(payload).as_bytes() != &checksum {
         return Err(LibraryError::Checksum { path: p() });
     }
-    let (lib, used): (Library, usize) =
-        bincode::serde::decode_from_slice(payload, config()).map_err(|e| LibraryError::Decode {
+    let (lib, used) = decode_payload(payload).map_err(|e| LibraryError::Decode {
             path: p(),
             message: e.to_string().replace('\n', " "),
         })?;
