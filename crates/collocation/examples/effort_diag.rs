@@ -34,12 +34,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut cache = SqpCache::new(&nlp)?;
     let max_iter = std::env::var("MAXIT").map(|s| s.parse().unwrap()).unwrap_or(200);
     let sol = SqpOptimizer::new(&nlp, &mut cache)
-        .with_settings(SqpSettings::default().max_iter(max_iter))
+        .with_settings({
+            let mut s = SqpSettings::default().max_iter(max_iter);
+            if let Ok(v) = std::env::var("QP_TOL") {
+                s.qp_tol = v.parse().unwrap();
+            }
+            if let Ok(v) = std::env::var("QP_TOL_MAX") {
+                s.qp_tol_max = v.parse().unwrap();
+            }
+            s
+        })
         .with_callback(|it| {
             println!(
-                "{:4} f {:.10e} viol {:.2e} kkt {:.2e} a {:.2e} |d| {:.2e} rho {:.2e} delta {:.2e} qp {:3} el {} soc {}",
+                "{:4} f {:.10e} viol {:.2e} kkt {:.2e} a {:.2e} |d| {:.2e} rho {:.2e} delta {:.2e} g {:.1e} tol {:.0e} qp {:3} el {} soc {}",
                 it.iter, it.objective, it.infeasibility, it.kkt, it.step_length, it.step_norm, it.rho,
-                it.delta, it.qp_iterations, it.elastic as u8, it.soc as u8
+                it.delta, it.gamma, it.qp_tol, it.qp_iterations, it.elastic as u8, it.soc as u8
             )
         })
         .solve(&nlp.initial_guess())?;
@@ -54,6 +63,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     nlp.gradient(&sol.x, &mut g)?;
     let gmax = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     println!("|g|_inf {gmax:.3e}");
+    let inf = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    println!(
+        "|lambda|_inf {:.3e} |nu|_inf {:.3e}",
+        inf(&sol.lambda),
+        inf(&sol.bound_multipliers)
+    );
     let m = nlp.n_eq() + nlp.n_ineq();
     let mut c = vec![0.0; m];
     nlp.constraints(&sol.x, &mut c)?;

@@ -28,7 +28,7 @@ pub struct SqpCache {
     pub(crate) solvers: QpSolvers,
     pub(crate) convex: Convexifier,
     /// Clarabel-relevant settings the solvers were built with.
-    pub(crate) qp_key: Option<(u32, u64, bool, u64)>,
+    pub(crate) qp_key: Option<QpKey>,
 
     pub(crate) lb: Vec<f64>,
     pub(crate) ub: Vec<f64>,
@@ -245,6 +245,10 @@ impl SqpCache {
         Ok(true)
     }
 }
+
+/// The Clarabel-relevant settings a cache's solvers were built with: iteration limit, and the
+/// bits of the tolerance, equilibration, refinement (on, tolerance) and step fraction.
+pub(crate) type QpKey = (u32, u64, bool, bool, u64, u64);
 
 /// Saved state of the watchdog reference point.
 pub(crate) struct WatchdogBuffers {

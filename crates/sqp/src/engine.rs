@@ -45,6 +45,11 @@
 //! is taken anyway; if the next step does not bring the merit (with the reference penalty)
 //! below that of the saved point, the solver returns there and backtracks along the saved step.
 //!
+//! Every QP is solved to the Clarabel tolerance `qp_tol` unless `qp_tol_max > qp_tol`: then
+//! each iteration's QPs are inexact, solved to `1e-2` times the current optimality error in
+//! Clarabel's relative scale (clamped to `[qp_tol, qp_tol_max]`), the forcing term of an
+//! inexact Newton method (see `SqpSettings::qp_tol_max` for why it is off by default).
+//!
 //! The line search feeds back into the convexification: a step accepted only at `alpha < 1`
 //! raises a floor on the next shift, a full step lets it decay (see the
 //! [`convexify`](crate::convexify) module), which acts like a trust-region radius on flat
@@ -53,7 +58,7 @@
 use crate::cache::SqpCache;
 use crate::convexify::Shift;
 use crate::nlp::{EvalError, Nlp};
-use crate::qp::{QpForm, QpStatus};
+use crate::qp::{QpForm, QpRun, QpStatus};
 use crate::settings::{ElasticMode, SocMode, SqpSettings};
 use crate::status::{PhaseTimes, SolveStatus};
 use std::time::Instant;
@@ -106,6 +111,8 @@ pub(crate) struct StepReport {
     pub alpha: f64,
     pub step_norm: f64,
     pub delta: f64,
+    pub gamma: f64,
+    pub qp_tol: f64,
     pub qp_iterations: usize,
     pub elastic: bool,
     pub soc: bool,
@@ -138,6 +145,8 @@ pub(crate) struct Engine<'a, N: Nlp + ?Sized> {
     pub times: PhaseTimes,
     /// Start of the solve (for the QP time limit).
     pub started: Instant,
+    /// Clarabel tolerance of the current iteration's QPs (see [`Engine::choose_qp_tol`]).
+    pub qp_tol: f64,
 }
 
 /// Fraction of the linearised violation reduction the penalty rule reserves for descent.
@@ -159,6 +168,10 @@ const WATCHDOG_COOLDOWN: usize = 2;
 
 /// The penalty is lowered (to twice the required value) once it exceeds this multiple of it.
 const RHO_RESET_RATIO: f64 = 10.0;
+
+/// Forcing factor of the inexact QPs: the QP tolerance is this fraction of the current
+/// relative optimality error (see [`Engine::choose_qp_tol`]).
+const QP_TOL_FORCING: f64 = 1e-2;
 
 fn all_finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
@@ -218,6 +231,7 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
             counters: Counters::default(),
             times: PhaseTimes::default(),
             started: Instant::now(),
+            qp_tol: s.qp_tol,
         }
     }
 
@@ -385,6 +399,31 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
         data.b[l.m_plain..].fill(0.0);
     }
 
+    /// Inexact QPs: the Clarabel tolerance of this iteration, a fraction `QP_TOL_FORCING` of
+    /// the current optimality error expressed in Clarabel's relative scale, clamped to
+    /// `[qp_tol, qp_tol_max]`. Clarabel stops when its residuals, relative to
+    /// `1 + |q| + |y| + |z|` (dual) and `1 + |b| + |y| + |s|` (primal), fall below the
+    /// tolerance; so the QP's own errors stay below a fixed fraction of the SQP's distance from
+    /// a KKT point (the forcing term of an inexact Newton method), and only the last iterations
+    /// pay for a tight QP. Needs the linear data of this iteration's QP (`b`).
+    fn choose_qp_tol(&mut self, m: &Measures) {
+        let s = self.s;
+        if s.qp_tol_max <= s.qp_tol {
+            self.qp_tol = s.qp_tol;
+            return;
+        }
+        let c = &*self.c;
+        let dual_scale = 1.0 + inf_norm(&c.g) + inf_norm(&c.lambda) + inf_norm(&c.nu);
+        let primal_scale = 1.0 + 2.0 * inf_norm(&c.data.b[..c.layout.m_plain]);
+        let err = (m.kkt / dual_scale).max(m.viol / primal_scale);
+        let want = QP_TOL_FORCING * err;
+        self.qp_tol = if want.is_finite() {
+            want.clamp(s.qp_tol, s.qp_tol_max)
+        } else {
+            s.qp_tol
+        };
+    }
+
     /// Writes the Hessian into `p_base`, dropping entries of fixed variables and putting 1 on
     /// their diagonal (their step is zero, so this cannot change the QP).
     fn assemble_base(&mut self) {
@@ -548,9 +587,13 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
             .s
             .max_time
             .map(|m| m.saturating_sub(self.started.elapsed()).as_secs_f64());
+        let run = QpRun {
+            tol: self.qp_tol,
+            time_left,
+        };
         let (st, it) = c
             .solvers
-            .solve(form, &mut c.layout, &mut c.data, self.s, qb_only, time_left);
+            .solve(form, &mut c.layout, &mut c.data, self.s, qb_only, run);
         self.counters.qp_solves += 1;
         self.counters.qp_iterations += it;
         self.times.qp += t.elapsed();
@@ -676,8 +719,9 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
     }
 
     /// One SQP iteration from the current (fully evaluated) iterate.
-    pub fn step(&mut self, viol: f64) -> Result<StepReport, SolveStatus> {
+    pub fn step(&mut self, m: &Measures) -> Result<StepReport, SolveStatus> {
         let qp_it0 = self.counters.qp_iterations;
+        let viol = m.viol;
 
         // Hessian of the Lagrangian L = f - lambda'c: weights -lambda.
         let t = Instant::now();
@@ -723,6 +767,7 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
             self.assemble_linear_data(shift.gamma);
             self.times.qp += t.elapsed();
 
+            self.choose_qp_tol(m);
             let form = self.solve_qp_with_recovery(&mut shift)?;
             self.c.proj.valid = false;
             self.delta = shift.delta;
@@ -890,6 +935,8 @@ impl<'a, N: Nlp + ?Sized> Engine<'a, N> {
             alpha,
             step_norm,
             delta,
+            gamma: self.gamma,
+            qp_tol: self.qp_tol,
             qp_iterations: self.counters.qp_iterations - qp_it0,
             elastic: form == QpForm::Elastic,
             soc,

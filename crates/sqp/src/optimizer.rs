@@ -84,7 +84,9 @@ impl<'a, N: Nlp + ?Sized> SqpOptimizer<'a, N> {
             s.qp_max_iter,
             s.qp_tol.to_bits(),
             s.qp_equilibrate,
+            s.qp_refine,
             s.qp_refine_tol.to_bits(),
+            s.qp_max_step_fraction.to_bits(),
         );
         if self.cache.qp_key != Some(key) {
             self.cache.solvers.clear();
@@ -113,6 +115,8 @@ impl<'a, N: Nlp + ?Sized> SqpOptimizer<'a, N> {
                         step_norm: r.map_or(0.0, |r| r.step_norm),
                         rho: engine.rho,
                         delta: r.map_or(0.0, |r| r.delta),
+                        gamma: r.map_or(0.0, |r| r.gamma),
+                        qp_tol: r.map_or(0.0, |r| r.qp_tol),
                         qp_iterations: r.map_or(0, |r| r.qp_iterations),
                         elastic: r.is_some_and(|r| r.elastic),
                         soc: r.is_some_and(|r| r.soc),
@@ -128,7 +132,7 @@ impl<'a, N: Nlp + ?Sized> SqpOptimizer<'a, N> {
                 if s.max_time.is_some_and(|t| start.elapsed() >= t) {
                     break SolveStatus::MaxTime;
                 }
-                match engine.step(m.viol) {
+                match engine.step(&m) {
                     Ok(r) => {
                         iterations += 1;
                         last = Some(r);

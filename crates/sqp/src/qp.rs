@@ -316,6 +316,15 @@ pub(crate) enum QpStatus {
     Failed,
 }
 
+/// Per-solve Clarabel limits.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct QpRun {
+    /// Gap and feasibility tolerance of this QP.
+    pub tol: f64,
+    /// Remaining wall time of the SQP solve (seconds), if limited.
+    pub time_left: Option<f64>,
+}
+
 /// The two lazily built Clarabel solvers and their bookkeeping.
 pub(crate) struct QpSolvers {
     plain: Option<DefaultSolver<f64>>,
@@ -361,7 +370,8 @@ impl QpSolvers {
     /// Loads the current data of `form` into its solver (in place if possible, else by
     /// building one) and solves. Only `q` and `b` are reloaded when `qb_only` (second-order
     /// corrections).
-    /// Returns the classified status and the number of Clarabel iterations.
+    /// Returns the classified status and the number of Clarabel iterations (of both attempts
+    /// if a failed solve was retried with iterative refinement).
     pub fn solve(
         &mut self,
         form: QpForm,
@@ -369,8 +379,9 @@ impl QpSolvers {
         data: &mut QpData,
         settings: &SqpSettings,
         qb_only: bool,
-        time_left: Option<f64>,
+        run: QpRun,
     ) -> (QpStatus, usize) {
+        let QpRun { tol, time_left } = run;
         let n = layout.n;
         if form == QpForm::Plain {
             data.a_plain.copy_from_slice(&data.a[..layout.a_plain.nnz()]);
@@ -422,31 +433,55 @@ impl QpSolvers {
         }
         let solver = slot.as_mut().expect("solver was just built");
         let limit = time_left.map_or(f64::INFINITY, |t| t.max(1e-3));
-        if solver.settings().time_limit != limit {
-            // Keep a QP from overrunning the solve's wall-clock limit.
-            let mut st = solver.settings().clone();
+        let cur = solver.settings();
+        if cur.time_limit != limit || cur.tol_feas != tol {
+            // Keep a QP from overrunning the solve's wall-clock limit; this QP's tolerance.
+            let mut st = cur.clone();
             st.time_limit = limit;
+            st.tol_feas = tol;
+            st.tol_gap_abs = tol;
+            st.tol_gap_rel = tol;
             let _ = solver.update_settings(st);
         }
         solver.solve();
-        let sol = &solver.solution;
-        let status = match sol.status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => {
-                if sol.x.iter().all(|v| v.is_finite()) && sol.z.iter().all(|v| v.is_finite()) {
-                    QpStatus::Solved
-                } else {
-                    QpStatus::Failed
-                }
+        let mut status = classify(&solver.solution);
+        let mut iterations = solver.solution.iterations as usize;
+        if status != QpStatus::Solved && !settings.qp_refine {
+            // Without iterative refinement the search directions carry the static
+            // regularisation's error, which badly scaled QPs (elastic ones with a huge penalty)
+            // do not survive: retry this one with refinement before reporting failure.
+            let mut st = solver.settings().clone();
+            st.iterative_refinement_enable = true;
+            if solver.update_settings(st.clone()).is_ok() {
+                solver.solve();
+                status = classify(&solver.solution);
+                iterations += solver.solution.iterations as usize;
+                st.iterative_refinement_enable = false;
+                let _ = solver.update_settings(st);
             }
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => QpStatus::Infeasible,
-            _ => QpStatus::Failed,
-        };
-        (status, sol.iterations as usize)
+        }
+        (status, iterations)
+    }
+}
+
+/// Classifies a Clarabel result for the SQP (a solution with non-finite entries has failed).
+fn classify(sol: &clarabel::solver::DefaultSolution<f64>) -> QpStatus {
+    match sol.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {
+            if sol.x.iter().all(|v| v.is_finite()) && sol.z.iter().all(|v| v.is_finite()) {
+                QpStatus::Solved
+            } else {
+                QpStatus::Failed
+            }
+        }
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => QpStatus::Infeasible,
+        _ => QpStatus::Failed,
     }
 }
 
 /// Clarabel settings for SQP subproblems: silent, no presolve and no zero dropping (both would
-/// forbid in-place data updates), tight tolerances, iterative refinement to `qp_refine_tol`.
+/// forbid in-place data updates), tight tolerances, iterative refinement only if `qp_refine`
+/// (to `qp_refine_tol`), the step fraction `qp_max_step_fraction`.
 pub(crate) fn clarabel_settings(s: &SqpSettings) -> DefaultSettings<f64> {
     DefaultSettingsBuilder::default()
         .verbose(false)
@@ -459,6 +494,8 @@ pub(crate) fn clarabel_settings(s: &SqpSettings) -> DefaultSettings<f64> {
         .equilibrate_enable(s.qp_equilibrate)
         .iterative_refinement_reltol(s.qp_refine_tol)
         .iterative_refinement_abstol(s.qp_refine_tol)
+        .iterative_refinement_enable(s.qp_refine)
+        .max_step_fraction(s.qp_max_step_fraction)
         .build()
         .expect("valid Clarabel settings")
 }

@@ -103,15 +103,34 @@ pub struct SqpSettings {
 
     /// Clarabel iteration limit per QP.
     pub qp_max_iter: u32,
-    /// Clarabel gap and feasibility tolerance (absolute and relative).
+    /// Clarabel gap and feasibility tolerance (absolute and relative) of the final, tightest
+    /// QPs.
     pub qp_tol: f64,
+    /// Loosest Clarabel tolerance of the inexact QPs: each QP is solved to a fixed fraction of
+    /// the current optimality error, clamped to `[qp_tol, qp_tol_max]` (see
+    /// [`engine`](crate::engine)); `qp_tol_max <= qp_tol` (the default) solves every QP to
+    /// `qp_tol`. Off by default: on the plain-effort collocation problems (QPs augmented with
+    /// `gamma ~ 1e6`, multipliers ~1e2) `qp_tol_max = 1e-6` saved ~25% of the QP iterations of
+    /// `paper` but failed 5 of 36 library entries, `1e-8` one, `1e-9` none for ~10%.
+    pub qp_tol_max: f64,
     /// Clarabel data equilibration. Off by default: Clarabel computes it once, when a QP
     /// solver is built, and it goes stale as the shifts change `P` by orders of magnitude
     /// between iterations (measured: more QP iterations and failed QPs).
     pub qp_equilibrate: bool,
-    /// Relative and absolute tolerance of Clarabel's iterative refinement of its KKT solves
+    /// Clarabel's iterative refinement of its KKT solves, always. Off by default: on the
+    /// collocation QPs it took ~25% of the whole solve's time (paper N = 40) and changed
+    /// neither the QP iteration counts nor the outcome of the library grid (Clarabel's stopping
+    /// test works on residuals it evaluates exactly, so the refinement only sharpens the search
+    /// directions). A QP that fails without it is retried once with it: badly scaled QPs (the
+    /// elastic QP at a huge penalty) need it.
+    pub qp_refine: bool,
+    /// Relative and absolute tolerance of Clarabel's iterative refinement when `qp_refine` is on
     /// (Clarabel's defaults, 1e-13/1e-12, cost ~20% more time for the same SQP iterations).
     pub qp_refine_tol: f64,
+    /// Fraction of the step to the boundary of the cone that Clarabel takes per interior-point
+    /// iteration (Clarabel's default 0.99). 0.999 saved ~10% of the QP iterations on the library
+    /// grid, with the same outcome.
+    pub qp_max_step_fraction: f64,
 }
 
 impl Default for SqpSettings {
@@ -147,8 +166,11 @@ impl Default for SqpSettings {
             active_tol: 1e-6,
             qp_max_iter: 200,
             qp_tol: 1e-10,
+            qp_tol_max: 1e-10,
             qp_equilibrate: false,
+            qp_refine: false,
             qp_refine_tol: 1e-10,
+            qp_max_step_fraction: 0.999,
         }
     }
 }
@@ -229,10 +251,16 @@ setters! {
     qp_max_iter: u32,
     /// Sets [`qp_tol`](SqpSettings::qp_tol).
     qp_tol: f64,
+    /// Sets [`qp_tol_max`](SqpSettings::qp_tol_max).
+    qp_tol_max: f64,
     /// Sets [`qp_equilibrate`](SqpSettings::qp_equilibrate).
     qp_equilibrate: bool,
+    /// Sets [`qp_refine`](SqpSettings::qp_refine).
+    qp_refine: bool,
     /// Sets [`qp_refine_tol`](SqpSettings::qp_refine_tol).
     qp_refine_tol: f64,
+    /// Sets [`qp_max_step_fraction`](SqpSettings::qp_max_step_fraction).
+    qp_max_step_fraction: f64,
 }
 
 impl SqpSettings {
@@ -272,8 +300,12 @@ impl SqpSettings {
             (in_range(self.gamma_factor, 0.0, inf), "gamma_factor"),
             (in_range(self.active_tol, 0.0, 1.0), "active_tol"),
             (
-                self.qp_max_iter > 0 && in_range(self.qp_tol, 0.0, inf),
-                "qp_max_iter/qp_tol",
+                self.qp_max_iter > 0 && in_range(self.qp_tol, 0.0, inf) && !self.qp_tol_max.is_nan(),
+                "qp_max_iter/qp_tol/qp_tol_max",
+            ),
+            (
+                in_range(self.qp_max_step_fraction, 0.0, 1.0),
+                "qp_max_step_fraction",
             ),
         ];
         match checks.iter().find(|(ok, _)| !ok) {

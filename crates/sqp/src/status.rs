@@ -130,6 +130,10 @@ pub struct IterationInfo {
     pub rho: f64,
     /// Hessian shift used for the step.
     pub delta: f64,
+    /// Augmentation weight `gamma` used for the step (see [`convexify`](crate::convexify)).
+    pub gamma: f64,
+    /// Clarabel tolerance of the step's QP (inexact early, `qp_tol` at the end).
+    pub qp_tol: f64,
     /// Clarabel iterations spent on the step.
     pub qp_iterations: usize,
     /// Whether the step came from the elastic QP.

@@ -67,10 +67,12 @@ fn domain_violation_is_a_rejected_step() {
     assert_close(sol.x[0], s, 1e-8, "x");
     assert_close(sol.x[1], s, 1e-8, "y");
     assert_kkt(&p, &sol, 1e-8, 1e-6);
-    // The full first step left the domain and was cut back.
+    // The full first step left the domain and was cut back. (At alpha = 0.5 the trial point is
+    // x = 1, the domain's edge: whether it is rejected depends on the QP step's last digits,
+    // 2 or 2 - 1e-11, within Clarabel's tolerance.)
     assert!(st.eval_rejections >= 1, "{st:?}");
     let (alpha, norm) = first_step.unwrap();
-    assert!(alpha < 0.5 && norm > 1.0, "first step {alpha} x {norm}");
+    assert!(alpha <= 0.5 && norm > 1.0, "first step {alpha} x {norm}");
     assert!(sol.x.iter().all(|v| v.is_finite()));
     eprintln!("semicircle: {st:?}");
     // With the default start the same solution is found.
