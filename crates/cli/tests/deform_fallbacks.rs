@@ -11,7 +11,12 @@ fn num_list(v: &toml::Value) -> String {
     v.as_array()
         .expect("a list of numbers")
         .iter()
-        .map(|x| x.as_float().or_else(|| x.as_integer().map(|i| i as f64)).expect("a number").to_string())
+        .map(|x| {
+            x.as_float()
+                .or_else(|| x.as_integer().map(|i| i as f64))
+                .expect("a number")
+                .to_string()
+        })
         .collect::<Vec<_>>()
         .join(",")
 }
@@ -21,10 +26,16 @@ fn every_shipped_scenario_ends_with_its_verdict_and_step() {
     let text = std::fs::read_to_string(root().join("configs/scenarios.toml")).unwrap();
     let doc: toml::Value = toml::from_str(&text).unwrap();
     let scenarios = doc["scenario"].as_array().unwrap();
-    let shipped: Vec<_> = scenarios.iter().filter(|s| s["library"].as_str() == Some("shipped")).collect();
+    let shipped: Vec<_> = scenarios
+        .iter()
+        .filter(|s| s["library"].as_str() == Some("shipped"))
+        .collect();
     // one of each: base, gains, segments, other-trajectory, retime, and nothing
     for step in ["base", "gains", "segments", "other-trajectory", "retime", "none"] {
-        assert!(shipped.iter().any(|s| s["expected_step"].as_str() == Some(step)), "no `{step}` scenario");
+        assert!(
+            shipped.iter().any(|s| s["expected_step"].as_str() == Some(step)),
+            "no `{step}` scenario"
+        );
     }
     for s in shipped {
         let name = s["name"].as_str().unwrap();
@@ -43,10 +54,17 @@ fn every_shipped_scenario_ends_with_its_verdict_and_step() {
         if s["allow_retime"].as_bool().unwrap() {
             args.push("--allow-retime".into());
         }
-        let out = Command::new(env!("CARGO_BIN_EXE_deform")).args(&args).output().unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_deform"))
+            .args(&args)
+            .output()
+            .unwrap();
         let stdout = String::from_utf8_lossy(&out.stdout);
         let feasible = s["expected_verdict"].as_str() == Some("feasible");
-        assert_eq!(out.status.code(), Some(if feasible { 0 } else { 3 }), "{name}: {stdout}");
+        assert_eq!(
+            out.status.code(),
+            Some(if feasible { 0 } else { 3 }),
+            "{name}: {stdout}"
+        );
         let step = s["expected_step"].as_str().unwrap();
         let want = match step {
             "base" => "FEASIBLE".to_string(),

@@ -215,9 +215,9 @@ pub fn from_bytes(bytes: &[u8], path: &str) -> Result<Library, LibraryError> {
         return Err(LibraryError::Checksum { path: p() });
     }
     let (lib, used) = decode_payload(payload).map_err(|e| LibraryError::Decode {
-            path: p(),
-            message: e.to_string().replace('\n', " "),
-        })?;
+        path: p(),
+        message: e.to_string().replace('\n', " "),
+    })?;
     if used != payload.len() || lib.robot_fingerprint != fingerprint {
         return Err(LibraryError::Decode {
             path: p(),

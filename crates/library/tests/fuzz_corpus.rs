@@ -76,7 +76,10 @@ fn corpus() -> Vec<(String, Vec<u8>)> {
         .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
         .map(|e| {
             let p = e.unwrap().path();
-            (p.file_name().unwrap().to_string_lossy().into(), std::fs::read(&p).unwrap())
+            (
+                p.file_name().unwrap().to_string_lossy().into(),
+                std::fs::read(&p).unwrap(),
+            )
         })
         .collect();
     v.sort();
@@ -133,7 +136,10 @@ fn hostile_length_fields_behind_a_valid_checksum_allocate_nothing_large() {
         ("name of 2^60 bytes", varint(1 << 60)),
         ("name of u64::MAX bytes", varint(u64::MAX)),
         ("2^60 entries", [prefix(&fp), varint(1 << 60)].concat()),
-        ("u32::MAX entries", [prefix(&fp), varint(u32::MAX as u64)].concat()),
+        (
+            "u32::MAX entries",
+            [prefix(&fp), varint(u32::MAX as u64)].concat(),
+        ),
     ];
     // one entry whose name claims 2^29 bytes, and one whose trajectory claims 2^60 nodes
     let entry_name = [prefix(&fp), varint(1), varint(1 << 29)].concat();

@@ -51,7 +51,12 @@ fn run(p: &Dense, settings: SqpSettings) -> (SqpSolution, Vec<IterationInfo>) {
 }
 
 fn check(p: &Dense, sol: &SqpSolution, label: &str) {
-    assert_eq!(sol.stats.status, SolveStatus::Converged, "{label}: {:?}", sol.stats);
+    assert_eq!(
+        sol.stats.status,
+        SolveStatus::Converged,
+        "{label}: {:?}",
+        sol.stats
+    );
     assert_close(sol.x[0], 0.0, 1e-6, "x1");
     assert_close(sol.x[1], 3f64.sqrt(), 1e-8, "x2");
     assert_kkt(p, sol, 1e-8, 1e-6);
@@ -64,7 +69,10 @@ fn every_qp_variant_reaches_the_same_kkt_point() {
     let variants = [
         ("default", SqpSettings::default()),
         ("refined", SqpSettings::default().qp_refine(true)),
-        ("clarabel step fraction", SqpSettings::default().qp_max_step_fraction(0.99)),
+        (
+            "clarabel step fraction",
+            SqpSettings::default().qp_max_step_fraction(0.99),
+        ),
         ("inexact", SqpSettings::default().qp_tol_max(1e-4)),
     ];
     for (label, s) in variants {
