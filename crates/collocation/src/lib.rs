@@ -22,6 +22,7 @@
 // Index loops mirror the subscripts of the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+mod jet;
 mod nlp;
 mod point;
 mod problem;
