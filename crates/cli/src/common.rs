@@ -47,6 +47,19 @@ impl fmt::Display for CliError {
     }
 }
 
+/// Restores the default action of SIGPIPE (end the process quietly), as C tools have it.
+///
+/// Rust starts programs with SIGPIPE ignored, so `ocp-bake info LIB | head` made `println!`
+/// panic on the closed pipe. Called first thing in both binaries.
+pub fn default_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: called at the start of main, before any thread exists; SIG_DFL is a valid
+    // disposition for SIGPIPE and no handler of ours is replaced.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 /// Runs a command body and turns its result into a process exit, printing errors as one
 /// line on stderr prefixed with the program name.
 pub fn exit_with(program: &str, result: Result<i32, CliError>) -> ! {

@@ -2,8 +2,9 @@
 //! is how CI guards the committed libraries against changes of the solver, the model or the
 //! spec that were not followed by a re-bake.
 
+use super::interrupt::Interrupt;
 use super::output::spread_sample;
-use super::run::{jobs_or_default, solve_all};
+use super::run::{BatchEnd, SolverLimits, jobs_or_default, solve_all};
 use super::solve::{TOL_DEFECT, summarize_intervals, within};
 use super::spec::{BakeSpec, SpecEntry};
 use crate::common::{CliError, EXIT_FAILED, EXIT_OK};
@@ -48,6 +49,8 @@ pub struct CheckArgs {
     /// Entries solved in parallel [default: the number of available cores].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
     pub jobs: Option<u16>,
+    #[command(flatten)]
+    pub limits: SolverLimits,
 }
 
 fn max_abs_diff(a: &[[f64; 3]], b: &[[f64; 3]], scale: [f64; 3]) -> f64 {
@@ -143,7 +146,8 @@ fn check_summaries(arm: &robot::Planar3, stored: &Entry) -> Option<String> {
 
 /// Runs `ocp-bake check`.
 pub fn run(args: &CheckArgs) -> Result<i32, CliError> {
-    let spec = BakeSpec::from_file(&args.config)?;
+    let mut spec = BakeSpec::from_file(&args.config)?;
+    args.limits.apply(&mut spec);
     let lib = library::read(&args.library).map_err(|e| CliError::input(e.to_string()))?;
     let lib_name = args.library.display();
     let fail = |msg: String| {
@@ -184,7 +188,27 @@ pub fn run(args: &CheckArgs) -> Result<i32, CliError> {
         todo.len(),
         lib.entries.len()
     );
-    let outcomes = solve_all(&spec, &todo, jobs, "check")?;
+    // Nothing to keep from a stopped check: stop at once, writing nothing.
+    let outcomes = match solve_all(
+        &spec,
+        &todo,
+        jobs,
+        "check",
+        &Interrupt::install(),
+        false,
+        |_, _| {},
+    )? {
+        BatchEnd::Done(o) => o,
+        BatchEnd::Stopped { signal, .. } => {
+            return Err(CliError {
+                code: signal.exit_code(),
+                message: format!(
+                    "check of {lib_name} interrupted by {}; nothing was written",
+                    signal.name()
+                ),
+            });
+        }
+    };
     let mut drifted = 0;
     for (&i, o) in picks.iter().zip(&outcomes) {
         let stored = &lib.entries[i];

@@ -2,10 +2,12 @@
 //! sharded), merge shards, list a library, and check a library against its spec.
 //!
 //! The modules parse and validate ([`spec`]), call the collocation and SQP crates ([`solve`]),
-//! and print; no mathematics lives here.
+//! keep interrupted work ([`checkpoint`], [`interrupt`]) and print; no mathematics lives here.
 
 pub mod check;
+pub mod checkpoint;
 pub mod info;
+pub mod interrupt;
 pub mod merge;
 pub mod output;
 pub mod run;

@@ -60,6 +60,61 @@ pub fn ensure_writable(out: &Path, flag: &str) -> Result<(), CliError> {
     }
 }
 
+/// An upper estimate of the encoded size of one entry with `intervals` collocation intervals
+/// and a `name_len`-byte name, solved (the larger case): node times and four 3-vectors per
+/// node, four 3-vectors per interval summary, and slack for the problem, hash, status and
+/// record.
+pub fn entry_bytes_estimate(intervals: usize, name_len: usize) -> u64 {
+    let n = intervals as u64;
+    104 * (n + 1) + 96 * n + name_len as u64 + 512
+}
+
+/// Free bytes for an unprivileged writer in the file system holding `dir`, where the platform
+/// can tell.
+pub fn free_bytes(dir: &Path) -> Option<u64> {
+    #[cfg(unix)]
+    {
+        let st = rustix::fs::statvfs(dir).ok()?;
+        Some(st.f_bavail.saturating_mul(st.f_frsize))
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = dir;
+        None
+    }
+}
+
+/// Fails early (before any solve) when the folder of `out` has less free space than `needed`
+/// bytes, so that a full disk is found before hours of solving rather than at the final write.
+pub fn ensure_space(out: &Path, needed: u64, flag: &str) -> Result<(), CliError> {
+    let dir = folder_of(out);
+    match free_bytes(&dir) {
+        Some(free) if free < needed => Err(CliError::input(format!(
+            "{flag} {}: folder {} has {} free, but this bake needs about {} (the library, its checkpoint and their temporary files); free some space or pick another output path",
+            out.display(),
+            dir.display(),
+            human_bytes(free),
+            human_bytes(needed)
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// A byte count for messages: `812 B`, `64.0 KiB`, `3.2 MiB`, `1.5 GiB`.
+pub fn human_bytes(b: u64) -> String {
+    const UNITS: [&str; 4] = ["KiB", "MiB", "GiB", "TiB"];
+    if b < 1024 {
+        return format!("{b} B");
+    }
+    let mut v = b as f64 / 1024.0;
+    let mut u = 0;
+    while v >= 1024.0 && u + 1 < UNITS.len() {
+        v /= 1024.0;
+        u += 1;
+    }
+    format!("{v:.1} {}", UNITS[u])
+}
+
 /// A deterministic slice `index` of `count` of a spec.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Shard {
@@ -129,6 +184,14 @@ mod tests {
                 assert!(s.windows(2).all(|w| w[0] < w[1]) && *s.last().unwrap() < n);
             }
         }
+    }
+
+    #[test]
+    fn byte_counts_read_well() {
+        assert_eq!(human_bytes(812), "812 B");
+        assert_eq!(human_bytes(64 * 1024), "64.0 KiB");
+        assert_eq!(human_bytes(3 << 20), "3.0 MiB");
+        assert!(free_bytes(Path::new(".")).is_none_or(|b| b > 0));
     }
 
     #[test]

@@ -60,13 +60,18 @@ fn to_ocp(p: &Problem) -> collocation::OcpProblem {
     }
 }
 
+/// The stored status of an entry that `--max-time` stopped. `--resume` solves such entries
+/// again: the limit depends on the machine, so the failure is not a result of the problem.
+pub const STATUS_TIME_LIMIT: &str = "time limit reached";
+
 /// The status of a solve, in words (stored in the library, so no wall time in it).
-fn status_words(s: &sqp::SolveStatus, max_iter: usize) -> String {
+pub fn status_words(s: &sqp::SolveStatus, max_iter: usize) -> String {
     use sqp::SolveStatus as S;
+    // Exhaustive on purpose: a new solver status must get words (and so a stored failure).
     match s {
         S::Converged => "converged".into(),
         S::MaxIterations => format!("iteration limit ({max_iter}) reached"),
-        S::MaxTime => "time limit reached".into(),
+        S::MaxTime => STATUS_TIME_LIMIT.into(),
         S::LineSearchFailed => "line search failed".into(),
         S::QpFailed => "QP subproblem failed".into(),
         S::LocallyInfeasible => "locally infeasible".into(),
@@ -80,6 +85,47 @@ fn status_words(s: &sqp::SolveStatus, max_iter: usize) -> String {
 /// one function so that bake and check compute it the same way.
 pub fn summarize_intervals(arm: &Planar3, traj: &Trajectory) -> Result<Vec<IntervalSummary>, String> {
     deform::summarize_intervals(arm, traj).map_err(|e| e.to_string())
+}
+
+/// Why a finished solve is not "solved" (SPEC §3), or `None` when it is: every status but
+/// `Converged` is a failure with its words and the residuals reached, and a converged solve
+/// still fails when a residual or the objective is past its tolerance or not finite (NaN never
+/// passes [`within`]).
+pub fn failure_reason(status: &sqp::SolveStatus, record: &SolveRecord) -> Option<String> {
+    let (defect, kkt) = (record.max_defect, record.kkt_residual);
+    if !status.is_converged() {
+        Some(format!(
+            "{} after {} SQP iterations (max defect {defect:.2e}, KKT {kkt:.2e})",
+            record.status, record.sqp_iterations
+        ))
+    } else if !within(defect, TOL_DEFECT) {
+        Some(format!(
+            "converged, but the max defect {defect:.2e} exceeds {TOL_DEFECT:.0e}"
+        ))
+    } else if !within(kkt, TOL_KKT) {
+        Some(format!(
+            "converged, but the relative KKT residual {kkt:.2e} exceeds {TOL_KKT:.0e}"
+        ))
+    } else if !record.objective.is_finite() {
+        Some(format!("converged, but the objective is {}", record.objective))
+    } else {
+        None
+    }
+}
+
+/// A reason when any node value of a trajectory is NaN or infinite.
+pub fn non_finite(t: &Trajectory) -> Option<String> {
+    let rows = [&t.x, &t.xd, &t.xdd, &t.tau];
+    let bad_time = t.t.iter().position(|v| !v.is_finite());
+    let bad_row = rows
+        .iter()
+        .filter_map(|r| r.iter().position(|v| v.iter().any(|c| !c.is_finite())))
+        .min();
+    bad_time
+        .into_iter()
+        .chain(bad_row)
+        .min()
+        .map(|j| format!("the solution has a value that is not finite at node {j}"))
 }
 
 fn failed_entry(spec: &SpecEntry, reason: String, solve: SolveRecord) -> Entry {
@@ -178,23 +224,7 @@ fn solve_inner(arm: &Planar3, spec: &SpecEntry, solver: &SolverConfig) -> (Entry
         max_defect: defect,
         kkt_residual: kkt,
     };
-    let reason = if !st.status.is_converged() {
-        Some(format!(
-            "{} after {} SQP iterations (max defect {:.2e}, KKT {:.2e})",
-            record.status, record.sqp_iterations, defect, kkt
-        ))
-    } else if !within(defect, TOL_DEFECT) {
-        Some(format!(
-            "converged, but the max defect {defect:.2e} exceeds {TOL_DEFECT:.0e}"
-        ))
-    } else if !within(kkt, TOL_KKT) {
-        Some(format!(
-            "converged, but the relative KKT residual {kkt:.2e} exceeds {TOL_KKT:.0e}"
-        ))
-    } else {
-        None
-    };
-    if let Some(reason) = reason {
+    if let Some(reason) = failure_reason(&st.status, &record) {
         return (failed_entry(spec, reason, record), timing);
     }
     let Some(t) = sol.trajectory else {
@@ -210,6 +240,9 @@ fn solve_inner(arm: &Planar3, spec: &SpecEntry, solver: &SolverConfig) -> (Entry
         xdd: t.xdd,
         tau: t.tau,
     };
+    if let Some(reason) = non_finite(&traj) {
+        return (failed_entry(spec, reason, record), timing);
+    }
     let intervals = match summarize_intervals(arm, &traj) {
         Ok(s) => s,
         Err(e) => {
@@ -229,4 +262,79 @@ fn solve_inner(arm: &Planar3, spec: &SpecEntry, solver: &SolverConfig) -> (Entry
         intervals,
     };
     (entry, timing)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sqp::SolveStatus as S;
+
+    fn record(status: &S, defect: f64, kkt: f64, objective: f64) -> SolveRecord {
+        SolveRecord {
+            status: status_words(status, 7),
+            sqp_iterations: 3,
+            qp_iterations: 30,
+            objective,
+            max_defect: defect,
+            kkt_residual: kkt,
+        }
+    }
+
+    #[test]
+    fn every_status_but_converged_is_a_failure_with_its_words() {
+        let eval = sqp::EvalError::NonFinite("the dynamics");
+        let cases: Vec<(S, &str)> = vec![
+            (S::MaxIterations, "iteration limit (7) reached"),
+            (S::MaxTime, STATUS_TIME_LIMIT),
+            (S::LineSearchFailed, "line search failed"),
+            (S::QpFailed, "QP subproblem failed"),
+            (S::LocallyInfeasible, "locally infeasible"),
+            (S::ConvexificationFailed, "Hessian convexification failed"),
+            (S::EvaluationFailed(eval), "evaluation failed"),
+        ];
+        for (st, words) in cases {
+            // even with perfect residuals
+            let reason = failure_reason(&st, &record(&st, 0.0, 0.0, 1.0)).expect("a failure");
+            assert!(reason.starts_with(words), "{st:?}: {reason}");
+            assert!(reason.contains("after 3 SQP iterations"), "{reason}");
+        }
+        assert_eq!(
+            failure_reason(&S::Converged, &record(&S::Converged, 1e-10, 1e-8, 2.0)),
+            None
+        );
+    }
+
+    #[test]
+    fn nan_and_infinity_never_pass_as_solved() {
+        let c = S::Converged;
+        for (d, k, j) in [
+            (f64::NAN, 0.0, 1.0),
+            (0.0, f64::NAN, 1.0),
+            (0.0, 0.0, f64::NAN),
+            (f64::INFINITY, 0.0, 1.0),
+            (0.0, 0.0, f64::NEG_INFINITY),
+        ] {
+            let reason = failure_reason(&c, &record(&c, d, k, j));
+            assert!(
+                reason.is_some_and(|r| r.starts_with("converged, but")),
+                "{d} {k} {j}"
+            );
+        }
+        let mut t = Trajectory {
+            t: vec![0.0, 0.5, 1.0],
+            x: vec![[0.0; 3]; 3],
+            xd: vec![[0.0; 3]; 3],
+            xdd: vec![[0.0; 3]; 3],
+            tau: vec![[0.0; 3]; 3],
+        };
+        assert_eq!(non_finite(&t), None);
+        t.tau[2][1] = f64::NAN;
+        t.xd[1][0] = f64::INFINITY;
+        assert_eq!(
+            non_finite(&t).as_deref(),
+            Some("the solution has a value that is not finite at node 1")
+        );
+        t.t[0] = f64::NAN;
+        assert!(non_finite(&t).unwrap().ends_with("node 0"));
+    }
 }

@@ -139,25 +139,33 @@ struct RawGrid {
     end_velocity_scale: Option<Spanned<Vec<f64>>>,
 }
 
-/// Settings of the SQP that change a solve's result (and so enter the problem hash).
+/// The largest `[solver] max_iter` (and `--max-iter`) accepted.
+pub const MAX_ITER_LIMIT: usize = 100_000;
+
+/// Settings of the SQP of a bake.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SolverConfig {
-    /// SQP iteration limit.
+    /// SQP iteration limit (enters the problem hash).
     pub max_iter: usize,
+    /// Wall-clock limit of one entry's solve (`--max-time`; `None`, the default: unlimited).
+    /// Not part of the problem hash: an entry that converges within it is the same result as
+    /// without it, while one it stops is a failure that depends on the machine and its load.
+    pub max_time: Option<std::time::Duration>,
 }
 
 impl SolverConfig {
-    /// The SQP settings of a bake: SPEC §3's tolerances, this iteration limit and no wall-clock
-    /// limit (a time limit would make the result depend on the machine's load).
+    /// The SQP settings of a bake: SPEC §3's tolerances, this iteration limit and the
+    /// optional wall-clock limit.
     pub fn settings(&self) -> sqp::SqpSettings {
         sqp::SqpSettings::default()
             .max_iter(self.max_iter)
             .tol_feas(1e-8)
             .tol_opt(1e-6)
-            .max_time(None)
+            .max_time(self.max_time)
     }
 
-    /// The text hashed into every problem hash: every setting that changes the result.
+    /// The text hashed into every problem hash: every setting that changes a deterministic
+    /// result (so not `max_time`).
     pub fn tag(&self) -> String {
         format!(
             "sqp max_iter={} tol_feas=1e-8 tol_opt=1e-6 tol_compl=1e-6",
@@ -205,6 +213,24 @@ struct Ctx<'a> {
 impl Ctx<'_> {
     fn line(&self, span: &Range<usize>) -> usize {
         self.text[..span.start.min(self.text.len())].matches('\n').count() + 1
+    }
+
+    /// ` (in `line`)`: the source line of a parse error, which names the key for the errors
+    /// whose message does not (a wrong type, a duplicate key); empty for the others.
+    fn excerpt(&self, span: &Range<usize>, msg: &str) -> String {
+        if msg.starts_with("unknown field") || msg.starts_with("unknown variant") {
+            return String::new();
+        }
+        let at = span.start.min(self.text.len());
+        let begin = self.text[..at].rfind('\n').map_or(0, |i| i + 1);
+        let end = self.text[at..].find('\n').map_or(self.text.len(), |i| at + i);
+        let line = self.text[begin..end].trim();
+        if line.is_empty() {
+            return String::new();
+        }
+        let short: String = line.chars().take(60).collect();
+        let more = if short.len() < line.len() { "..." } else { "" };
+        format!(" (in `{short}{more}`)")
     }
 
     fn err(&self, span: &Range<usize>, key: &str, msg: impl std::fmt::Display) -> CliError {
@@ -372,7 +398,12 @@ impl BakeSpec {
         let raw: RawSpec = toml::from_str(text).map_err(|e| {
             let msg = e.message().trim().replace('\n', " ");
             match e.span() {
-                Some(s) => CliError::input(format!("{}:{}: {msg}", ctx.file, ctx.line(&s))),
+                Some(s) => CliError::input(format!(
+                    "{}:{}: {msg}{}",
+                    ctx.file,
+                    ctx.line(&s),
+                    ctx.excerpt(&s, &msg)
+                )),
                 None => CliError::input(format!("{}: {msg}", ctx.file)),
             }
         })?;
@@ -385,16 +416,19 @@ impl BakeSpec {
 
         let max_iter = match &raw.solver.max_iter {
             None => DEFAULT_MAX_ITER,
-            Some(v) if (1..=100_000).contains(v.get_ref()) => *v.get_ref() as usize,
+            Some(v) if (1..=MAX_ITER_LIMIT as i64).contains(v.get_ref()) => *v.get_ref() as usize,
             Some(v) => {
                 return Err(ctx.err(
                     &v.span(),
                     "solver.max_iter",
-                    format!("{} must be in [1, 100000]", v.get_ref()),
+                    format!("{} must be in [1, {MAX_ITER_LIMIT}]", v.get_ref()),
                 ));
             }
         };
-        let solver = SolverConfig { max_iter };
+        let solver = SolverConfig {
+            max_iter,
+            max_time: None,
+        };
         let tag = solver.tag();
         let d = &raw.defaults;
         if let Some(tf) = &d.tf {
@@ -597,6 +631,16 @@ impl BakeSpec {
             solver,
             entries,
         })
+    }
+
+    /// Replaces the solver settings (command-line overrides of `[solver]`) and recomputes
+    /// every entry's problem hash, which the iteration limit is part of.
+    pub fn set_solver(&mut self, solver: SolverConfig) {
+        let tag = solver.tag();
+        for e in &mut self.entries {
+            e.hash = library::problem_hash(&e.problem, &self.fingerprint, &tag);
+        }
+        self.solver = solver;
     }
 
     /// The entry with `name`, if the spec has it.

@@ -2,7 +2,7 @@
 
 use clap::{Parser, Subcommand};
 use cli::bake;
-use cli::common::exit_with;
+use cli::common::{default_sigpipe, exit_with};
 
 /// Bake optimal trajectories (Hermite-Simpson collocation solved by SQP on Clarabel) into a library.
 ///
@@ -51,6 +51,7 @@ enum Command {
 }
 
 fn main() {
+    default_sigpipe();
     let cli = Cli::parse();
     let result = match &cli.command {
         Some(Command::Robot(a)) => cli::robot_cmd::run(a),

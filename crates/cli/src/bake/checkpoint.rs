@@ -1,0 +1,110 @@
+//! The checkpoint of an unfinished bake: `<out>.partial`, a library of the entries finished
+//! so far (in spec order), so that an interrupted or crashed bake loses at most the entries in
+//! flight and the last `--checkpoint-every` seconds.
+//!
+//! It is written through `library::write` (temporary file, fsync, rename), so whenever the
+//! process dies, even by SIGKILL, the file is either absent, the previous checkpoint or the new
+//! one, never a partial library. `--out` itself is only written once, complete. `--resume`
+//! reads the checkpoint beside `--out`; a bake that wrote `--out` removes it.
+
+use crate::common::CliError;
+use library::Library;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// The checkpoint path of an output library: `<out>.partial`.
+pub fn path_for(out: &Path) -> PathBuf {
+    let mut s = out.as_os_str().to_owned();
+    s.push(".partial");
+    PathBuf::from(s)
+}
+
+/// Reads the checkpoint at `path` for `--resume`: `None` when there is none, an input error
+/// naming the file when it cannot be used (another robot, damaged).
+pub fn load(path: &Path, fingerprint: &[u8; 32], robot: &str) -> Result<Option<Library>, CliError> {
+    if !path.exists() {
+        return Ok(None);
+    }
+    library::read_for_robot(path, fingerprint, robot)
+        .map(Some)
+        .map_err(|e| {
+            CliError::input(format!(
+                "--resume: checkpoint {e}; or delete it to solve its entries again"
+            ))
+        })
+}
+
+/// Writes the checkpoint of one bake when due.
+#[derive(Debug)]
+pub struct Checkpoint {
+    path: PathBuf,
+    every: Duration,
+    last: Instant,
+    saved: usize,
+    error: Option<String>,
+}
+
+impl Checkpoint {
+    /// A checkpoint at `path`, rewritten at most every `every` (zero: whenever an entry
+    /// finishes), counted from now.
+    pub fn new(path: PathBuf, every: Duration) -> Self {
+        Self {
+            path,
+            every,
+            last: Instant::now(),
+            saved: 0,
+            error: None,
+        }
+    }
+
+    /// The checkpoint file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// How many entries the checkpoint this bake last wrote holds (0: none written).
+    pub fn saved(&self) -> usize {
+        self.saved
+    }
+
+    /// Why the last write failed, if it did.
+    pub fn error(&self) -> Option<&str> {
+        self.error.as_deref()
+    }
+
+    /// Writes the library `build` returns when it would hold more than the last checkpoint
+    /// (`finished` entries) and `force` is set or the interval has passed. A failed write is
+    /// reported once on stderr and leaves the previous checkpoint; the bake goes on, since
+    /// its results are still in memory. Returns whether the file now holds `finished` entries.
+    pub fn offer(&mut self, finished: usize, force: bool, build: impl FnOnce() -> Library) -> bool {
+        if finished <= self.saved {
+            return finished == self.saved && self.saved > 0;
+        }
+        if !force && self.last.elapsed() < self.every {
+            return false;
+        }
+        self.last = Instant::now();
+        match library::write(&self.path, &build()) {
+            Ok(()) => {
+                self.saved = finished;
+                self.error = None;
+                true
+            }
+            Err(e) => {
+                if self.error.is_none() {
+                    eprintln!(
+                        "ocp-bake: warning: {e}; the bake goes on, but until a checkpoint is written an interruption loses its entries"
+                    );
+                }
+                self.error = Some(e.to_string());
+                false
+            }
+        }
+    }
+
+    /// Removes the checkpoint once the output holds every entry.
+    pub fn remove(&self) {
+        // Absent is fine; any other failure only leaves an obsolete file behind.
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
