@@ -178,13 +178,24 @@ impl RobotSpec {
     }
 }
 
-/// Flattens a toml error (which spans several lines with a source excerpt) to one line.
+/// Flattens a toml error (which spans several lines with a source excerpt) to one line,
+/// quoting the source line when the message does not name the key (a wrong type, a duplicate).
 pub(crate) fn one_line(e: &toml::de::Error, text: &str) -> String {
     let msg = e.message().trim().replace('\n', " ");
     match e.span() {
         Some(span) => {
-            let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
-            format!("line {line}: {msg}")
+            let at = span.start.min(text.len());
+            let line = text[..at].matches('\n').count() + 1;
+            let begin = text[..at].rfind('\n').map_or(0, |i| i + 1);
+            let end = text[at..].find('\n').map_or(text.len(), |i| at + i);
+            let src = text[begin..end].trim();
+            if msg.starts_with("unknown field") || src.is_empty() {
+                format!("line {line}: {msg}")
+            } else {
+                let short: String = src.chars().take(60).collect();
+                let more = if short.len() < src.len() { "..." } else { "" };
+                format!("line {line}: {msg} (in `{short}{more}`)")
+            }
         }
         None => msg,
     }
