@@ -159,3 +159,61 @@ fn robot_and_library_files_that_cannot_be_used() {
         assert_input_error(&["--library", s(&p), GOAL], &[name, words]);
     }
 }
+
+/// A tmpfs of `size` filled to the last byte (None where mounting is not allowed), and a guard
+/// that unmounts it.
+#[cfg(unix)]
+fn full_tmpfs(size: &str) -> Option<(tempfile::TempDir, std::path::PathBuf)> {
+    use std::io::Write;
+    use std::process::{Command, Stdio};
+    let d = tempfile::tempdir().unwrap();
+    let mnt = d.path().join("mnt");
+    std::fs::create_dir(&mnt).unwrap();
+    let ok = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
+        .arg(&mnt)
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !ok {
+        eprintln!("skipped: cannot mount a tmpfs here");
+        return None;
+    }
+    let mut f = std::fs::File::create(mnt.join("filler")).unwrap();
+    while f.write_all(&[0x55; 4096]).is_ok() {}
+    Some((d, mnt))
+}
+
+#[cfg(unix)]
+#[test]
+fn outputs_on_a_full_disk_fail_with_one_line_and_leave_no_file() {
+    let Some((_guard, mnt)) = full_tmpfs("64k") else {
+        return;
+    };
+    let unmount = || {
+        let _ = std::process::Command::new("umount").arg("-l").arg(&mnt).status();
+    };
+    let csv = mnt.join("m.csv");
+    let svg = mnt.join("p.svg");
+    let result = std::panic::catch_unwind(|| {
+        bad(
+            &[GOAL, "--emit", s(&csv), "--force"],
+            &[
+                "--emit",
+                "m.csv: cannot write the file (No space left on device",
+                "free space",
+            ],
+        );
+        bad(
+            &[GOAL, "--plot", s(&svg)],
+            &["--plot", "p.svg: cannot write the file (No space left on device"],
+        );
+        let left: Vec<String> = std::fs::read_dir(&mnt)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into())
+            .collect();
+        assert_eq!(left, ["filler"], "no partial or temporary file");
+    });
+    unmount();
+    result.unwrap();
+}

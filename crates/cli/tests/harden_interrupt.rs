@@ -287,3 +287,42 @@ fn a_fresh_bake_ignores_a_checkpoint_and_resume_refuses_a_damaged_one() {
     );
     assert_eq!(std::fs::read(&out).unwrap(), before);
 }
+
+#[test]
+fn an_interrupted_check_stops_at_once_and_writes_nothing() {
+    use std::io::BufRead;
+    let d = tempfile::tempdir().unwrap();
+    let spec = write(d.path(), "s.toml", &eight_entries());
+    let lib = d.path().join("o.lib");
+    bake(&spec, &lib, &["--jobs", "2"]);
+    let before = std::fs::read(&lib).unwrap();
+    let mut child = start(&["check", s(&lib), "--config", s(&spec), "--jobs", "1"]);
+    let mut err = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut seen = String::new();
+    // wait for the first re-solved entry, then stop it
+    loop {
+        let mut line = String::new();
+        assert!(
+            err.read_line(&mut line).unwrap() > 0,
+            "check ended early:\n{seen}"
+        );
+        seen.push_str(&line);
+        if line.starts_with("ocp-bake: check [1/8]") {
+            break;
+        }
+    }
+    signal(&child, "-TERM");
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+    let code = child.wait().unwrap().code();
+    assert_eq!(code, Some(143), "{seen}{rest}");
+    assert!(
+        rest.contains("ocp-bake: error: check of ")
+            && rest.contains("interrupted by SIGTERM; nothing was written"),
+        "{rest}"
+    );
+    // no waiting for the entry in flight: at most the one finishing meanwhile is logged
+    assert!(rest.matches("ocp-bake: check [").count() <= 1, "{rest}");
+    assert_eq!(std::fs::read(&lib).unwrap(), before);
+    assert_eq!(strays(d.path(), &["s.toml", "o.lib"]), Vec::<String>::new());
+}

@@ -8,7 +8,8 @@ use cli::common::{default_sigpipe, exit_with};
 ///
 /// Without a subcommand, bakes the spec given by --config into the library given by --out:
 /// every entry is solved in parallel, a failed solve is stored with its reason and does not stop
-/// the batch, and the output is byte-identical for the same spec whatever --jobs is.
+/// the batch, and the output is byte-identical for the same spec whatever --jobs is. Finished
+/// entries are checkpointed to LIB.partial; --out is written once, complete.
 #[derive(Debug, Parser)]
 #[command(
     name = "ocp-bake",
@@ -20,7 +21,8 @@ use cli::common::{default_sigpipe, exit_with};
 Examples:
   ocp-bake --config configs/paper.toml --out trajectories/paper.lib
   ocp-bake --config configs/library.toml --out trajectories/planar3.lib --jobs 2
-  ocp-bake --config configs/library.toml --out part0.lib --shard 0/4
+  ocp-bake --config configs/library.toml --out trajectories/planar3.lib --resume
+  ocp-bake --config configs/library.toml --out part0.lib --shard 0/4 --max-time 600
   ocp-bake merge part0.lib part1.lib part2.lib part3.lib -o all.lib --config configs/library.toml
   ocp-bake info trajectories/planar3.lib --json
   ocp-bake check trajectories/planar3.lib --config configs/library.toml --sample 4
@@ -29,7 +31,11 @@ Exit codes:
   0  success
   1  internal error (a bug, or an environment fault not caused by the input)
   2  bad input: flags, spec, library file, unwritable output (one line on stderr, nothing written)
-  3  `check` found drift; or a bake had failed entries: all of them, or any with --strict"
+  3  `check` found drift; or a bake had failed entries: all of them, or any with --strict
+  130, 143  stopped by SIGINT, SIGTERM: the finished entries are in LIB.partial, --out is
+     untouched; the same command with --resume goes on (a second signal stops at once)
+
+What each kind of fault does: README.md, section \"Failure behaviour\"."
 )]
 struct Cli {
     #[command(subcommand)]
