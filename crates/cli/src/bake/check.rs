@@ -189,16 +189,12 @@ pub fn run(args: &CheckArgs) -> Result<i32, CliError> {
         lib.entries.len()
     );
     // Nothing to keep from a stopped check: stop at once, writing nothing.
-    let outcomes = match solve_all(
-        &spec,
-        &todo,
-        jobs,
-        "check",
-        &Interrupt::install(),
-        false,
-        |_, _| {},
-    )? {
-        BatchEnd::Done(o) => o,
+    let interrupt = Interrupt::install();
+    let outcomes = match solve_all(&spec, &todo, jobs, "check", &interrupt, false, |_, _| {})? {
+        BatchEnd::Done(o) => {
+            interrupt.release();
+            o
+        }
         BatchEnd::Stopped { signal, .. } => {
             return Err(CliError {
                 code: signal.exit_code(),

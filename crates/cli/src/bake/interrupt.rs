@@ -6,7 +6,7 @@
 //! once. A bake therefore never dies halfway through writing a file.
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicI32, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI32, AtomicUsize, Ordering};
 
 /// A termination signal the batch was asked to stop by.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,6 +50,7 @@ impl Signal {
 pub struct Interrupt {
     count: Arc<AtomicUsize>,
     last: Arc<AtomicI32>,
+    released: Arc<AtomicBool>,
 }
 
 impl Interrupt {
@@ -67,9 +68,13 @@ impl Interrupt {
         {
             use signal_hook::consts::{SIGINT, SIGTERM};
             if let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) {
-                let (count, last) = (me.count.clone(), me.last.clone());
+                let (count, last, released) = (me.count.clone(), me.last.clone(), me.released.clone());
                 let spawned = std::thread::Builder::new().name("signals".into()).spawn(move || {
                     for sig in signals.forever() {
+                        if released.load(Ordering::SeqCst) {
+                            // After the batch: what the signal would have done unhandled.
+                            let _ = signal_hook::low_level::emulate_default_handler(sig);
+                        }
                         last.store(sig, Ordering::SeqCst);
                         count.fetch_add(1, Ordering::SeqCst);
                     }
@@ -82,6 +87,13 @@ impl Interrupt {
             }
         }
         me
+    }
+
+    /// Gives SIGINT and SIGTERM their default action back (ending the process) once the batch
+    /// is over, so that a signal during the final write is not swallowed; that write is a
+    /// rename, so a library is never left half-written.
+    pub fn release(&self) {
+        self.released.store(true, Ordering::SeqCst);
     }
 
     /// How many SIGINT/SIGTERM have arrived.

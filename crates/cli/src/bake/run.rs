@@ -492,17 +492,15 @@ pub fn run(args: &BakeArgs) -> Result<i32, CliError> {
     }
 
     // The finished entries in spec order: the reused ones and those solved so far.
+    // (`results` are in `todo` order, which is the order of the empty slots.)
     let finished = |results: &[Option<Outcome>]| -> Vec<Entry> {
-        let mut solved = todo_slots.iter().zip(results).peekable();
+        let mut solved = results.iter();
         let mut v = Vec::new();
-        for (j, s) in slots.iter().enumerate() {
-            match s {
+        for slot in &slots {
+            match slot {
                 Some(e) => v.push(e.clone()),
                 None => {
-                    while solved.peek().is_some_and(|(k, _)| **k < j) {
-                        solved.next();
-                    }
-                    if let Some((_, Some(o))) = solved.peek().filter(|(k, _)| **k == j) {
+                    if let Some(Some(o)) = solved.next() {
                         v.push(o.entry.clone());
                     }
                 }
@@ -527,7 +525,10 @@ pub fn run(args: &BakeArgs) -> Result<i32, CliError> {
     )?;
     let solve_time = t_solve.elapsed();
     let outcomes = match end {
-        BatchEnd::Done(o) => o,
+        BatchEnd::Done(o) => {
+            interrupt.release();
+            o
+        }
         BatchEnd::Stopped { signal, results } => {
             let n = count(&results);
             let saved = ck.offer(n, true, || library_of(finished(&results)));
