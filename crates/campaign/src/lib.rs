@@ -12,10 +12,11 @@
 //!    spots ([`reduced_set`], see there for why these models), and on every
 //!    [`Config::full_every`]-th retarget also under the full standard set plus one worst-case
 //!    torque model per interval and joint ([`full_set`]);
-//! 3. takes per grid interval and joint the simulated max |tau_i| over all models
-//!    ([`sim::max_abs_torque_per_interval`]) plus [`sim::interpolation_slack`] as margin, and
-//!    compares it with four bounds ([`BoundKind`]): the paper's scalar (34), the paper's
-//!    per-joint form, and the sound per-joint bound with global and with local constants.
+//! 3. takes per grid interval and joint the simulated max |tau_i| over all models plus an
+//!    interpolation slack as margin ([`interval_maxima`]: half-open intervals, because the
+//!    torque jumps at optimal nodes), and compares it with four bounds ([`BoundKind`]): the
+//!    paper's scalar (34), the paper's per-joint form, and the sound per-joint bound with
+//!    global and with local constants.
 //!
 //! A sound bound below a simulated torque is a bug in the checker: [`Violation`] keeps the
 //! whole case. The paper's bounds are only counted (SPEC §5: (32) is not a valid amplitude
