@@ -1,9 +1,8 @@
 //! `deform --simulate` and `--plot` on the paper-deform query: the closed-loop simulator never
 //! exceeds the sound bound, and the figure holds the paper's series and is not blank.
 mod deform_util;
+mod png_util;
 use deform_util::*;
-use std::path::Path;
-use std::process::Command;
 
 #[test]
 fn simulation_never_exceeds_the_sound_bound_json() {
@@ -50,56 +49,6 @@ fn simulation_without_disturbance() {
             .iter()
             .all(|v| v.as_f64().unwrap() < 1e-9)
     );
-}
-
-/// An ImageMagick `convert` (PATH may hold a stand-in that only prints).
-fn imagemagick() -> Option<String> {
-    ["magick", "convert", "/usr/bin/convert"]
-        .into_iter()
-        .find_map(|c| {
-            let out = Command::new(c).arg("-version").output().ok()?;
-            String::from_utf8_lossy(&out.stdout)
-                .starts_with("Version: ImageMagick")
-                .then(|| c.to_string())
-        })
-}
-
-/// (pixels, non-white pixels, pixels near `rgb`) of an image, read through a binary PPM.
-fn pixel_counts(convert: &str, png: &Path, rgb: [u8; 3]) -> (usize, usize, usize) {
-    let out = Command::new(convert)
-        .arg(png)
-        .args(["-depth", "8", "ppm:-"])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let b = out.stdout;
-    // header: P6 <w> <h> <max> and one whitespace byte
-    let mut fields = Vec::new();
-    let mut i = 0;
-    while fields.len() < 4 {
-        while b[i].is_ascii_whitespace() {
-            i += 1;
-        }
-        let s = i;
-        while !b[i].is_ascii_whitespace() {
-            i += 1;
-        }
-        fields.push(String::from_utf8_lossy(&b[s..i]).to_string());
-    }
-    assert_eq!(fields[0], "P6");
-    assert_eq!(fields[3], "255");
-    let pixels = &b[i + 1..];
-    let (mut n, mut dark, mut near) = (0, 0, 0);
-    for p in pixels.chunks_exact(3) {
-        n += 1;
-        if p.iter().any(|&c| c < 245) {
-            dark += 1;
-        }
-        if (0..3).all(|k| (p[k] as i32 - rgb[k] as i32).abs() < 40) {
-            near += 1;
-        }
-    }
-    (n, dark, near)
 }
 
 #[test]
@@ -165,22 +114,20 @@ fn simulation_text_and_plot_have_the_series_of_fig_4() {
     assert!(plain_text.contains("sound bound tau_1,bound"));
     assert!(!plain_text.contains("simulated max"));
 
-    let Some(convert) = imagemagick() else {
-        eprintln!("ImageMagick not found: skipping the PNG check (apt-get install -y imagemagick)");
-        return;
-    };
     let png = dir.join("fig4.png");
-    let st = Command::new(&convert).arg(&svg).arg(&png).status().unwrap();
-    assert!(st.success() && png.exists());
+    png_util::render_png(&svg, &png);
     // the sound bound's blue (30, 90, 200) must be drawn, and a real share of the image inked
-    let (n, dark, blue) = pixel_counts(&convert, &png, [30, 90, 200]);
-    println!("{n} pixels, {dark} not white, {blue} sound-bound blue");
+    let ink = png_util::ink(&png, [30, 90, 200]);
+    println!("{ink:?}");
     assert!(
-        dark * 50 > n,
-        "the PNG is (nearly) blank: {dark} of {n} pixels not white"
+        ink.inked * 50 > ink.pixels,
+        "the PNG is (nearly) blank: {} of {} pixels not white",
+        ink.inked,
+        ink.pixels
     );
     assert!(
-        blue > 500,
-        "the sound-bound series is missing from the PNG ({blue} blue pixels)"
+        ink.near > 500,
+        "the sound-bound series is missing from the PNG ({} blue pixels)",
+        ink.near
     );
 }

@@ -447,6 +447,42 @@ impl Planar3 {
         Ok(std::array::from_fn(|i| jq[i].clone() + jdqd[i].clone()))
     }
 
+    /// The inverse of [`Self::task_acceleration`]: the joint configuration and the torques
+    /// that realise the task-space motion (x, xdot, xddot) on the elbow branch, through
+    /// q = IK(x), qdot = J^-1 xdot (9), qddot = J^-1 (xddot - Jdot qdot) (12) and the
+    /// inverse dynamics (1).
+    pub fn task_inverse_dynamics<T: Scalar>(
+        &self,
+        x: &Vec3<T>,
+        xd: &Vec3<T>,
+        xdd: &Vec3<T>,
+    ) -> Result<(Vec3<T>, Vec3<T>), IkError> {
+        let q = self.inverse_kinematics_branch(x)?;
+        let qd = self.inverse_velocity(&q, xd);
+        let qdd = self.inverse_acceleration(&q, &qd, xdd);
+        let tau = self.inverse_dynamics(&q, &qd, &qdd);
+        Ok((q, tau))
+    }
+
+    /// The points of the arm in the plane, base first: the base (0, 0), the elbow, the wrist
+    /// and the tip of link 3 (whose pose [`Self::forward_kinematics`] gives).
+    pub fn link_points<T: Scalar>(&self, q: &Vec3<T>) -> [[T; 2]; 4] {
+        let th = Self::absolute_angles(q);
+        let mut pts = [
+            [zero::<T>(), zero::<T>()],
+            [zero(), zero()],
+            [zero(), zero()],
+            [zero(), zero()],
+        ];
+        for i in 0..DOF {
+            pts[i + 1] = [
+                pts[i][0].clone() + th[i].cos() * self.length[i],
+                pts[i][1].clone() + th[i].sin() * self.length[i],
+            ];
+        }
+        pts
+    }
+
     /// Potential energy V(q) = sum_i m_i g y_ci.
     pub fn potential_energy<T: Scalar>(&self, q: &Vec3<T>) -> T {
         let th = Self::absolute_angles(q);

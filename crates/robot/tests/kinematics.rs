@@ -114,3 +114,41 @@ fn jacobian_matches_finite_differences_and_inverse_kinematics_of_velocity() {
         }
     }
 }
+
+#[test]
+fn link_points_end_at_the_forward_kinematics_and_keep_the_link_lengths() {
+    let arm = planar3();
+    let mut r = rng(7);
+    for _ in 0..1000 {
+        let q = random_q(&mut r, &arm);
+        let p = arm.link_points(&q);
+        assert_eq!(p[0], [0.0, 0.0]);
+        for i in 0..3 {
+            let len = (p[i + 1][0] - p[i][0]).hypot(p[i + 1][1] - p[i][1]);
+            assert!((len - arm.length[i]).abs() < 1e-14, "link {i}: {len}");
+        }
+        let x = arm.forward_kinematics(&q);
+        assert!((p[3][0] - x[0]).abs() < 1e-14 && (p[3][1] - x[1]).abs() < 1e-14);
+    }
+}
+
+#[test]
+fn task_inverse_dynamics_inverts_the_task_acceleration() {
+    // tau from (x, xdot, xddot), fed to the forward model of the OCP, gives xddot back
+    let arm = planar3();
+    let mut r = rng(8);
+    for _ in 0..1000 {
+        let q = random_q(&mut r, &arm);
+        let x = arm.forward_kinematics(&q);
+        let xd = random_vec(&mut r, 1.0);
+        let xdd = random_vec(&mut r, 5.0);
+        let (q2, tau) = arm.task_inverse_dynamics(&x, &xd, &xdd).expect("reachable");
+        for i in 0..3 {
+            assert!((wrap(q2[i] - q[i])).abs() < 1e-9, "q[{i}]");
+        }
+        let xdd2 = arm.task_acceleration(&x, &xd, &tau).unwrap();
+        for i in 0..3 {
+            assert!((xdd2[i] - xdd[i]).abs() < 1e-7 * (1.0 + xdd[i].abs()), "xdd[{i}]");
+        }
+    }
+}

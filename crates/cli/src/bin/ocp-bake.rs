@@ -26,6 +26,7 @@ Examples:
   ocp-bake merge part0.lib part1.lib part2.lib part3.lib -o all.lib --config configs/library.toml
   ocp-bake info trajectories/planar3.lib --json
   ocp-bake check trajectories/planar3.lib --config configs/library.toml --sample 4
+  ocp-bake plot trajectories/paper.lib --entry paper -o paper.svg
 
 Exit codes:
   0  success
@@ -54,6 +55,8 @@ enum Command {
     Info(bake::info::InfoArgs),
     /// Re-solve entries of a library and fail (exit 3) when any drifted past the tolerances.
     Check(bake::check::CheckArgs),
+    /// Draw an entry as SVG: the tip's path with the arm at several instants, and its torques.
+    Plot(bake::plot::PlotArgs),
 }
 
 fn main() {
@@ -64,6 +67,7 @@ fn main() {
         Some(Command::Merge(a)) => bake::merge::run(a),
         Some(Command::Info(a)) => bake::info::run(a),
         Some(Command::Check(a)) => bake::check::run(a),
+        Some(Command::Plot(a)) => bake::plot::run(a),
         None => bake::run::run(&cli.bake),
     };
     exit_with("ocp-bake", result)
