@@ -20,5 +20,6 @@ pub use disturbance::{
 };
 pub use reference::{FnReference, JointPolynomial, Reference};
 pub use simulate::{
-    DEFAULT_STEP, MAX_STEP, Record, SimError, interpolation_slack, max_abs_torque_per_interval, simulate,
+    DEFAULT_STEP, MAX_STEP, Record, SimError, interpolation_slack, interval_maxima,
+    max_abs_torque_per_interval, simulate, torque_between_steps,
 };

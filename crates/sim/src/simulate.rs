@@ -411,6 +411,118 @@ pub fn interpolation_slack(record: &Record) -> Vec3<f64> {
     s
 }
 
+/// The commanded torque at time `t` of a record made by simulating `reference` with `gains`:
+/// the error state (e, edot) interpolated linearly between the step points (both are
+/// continuous; e is even C1), the reference sampled at `t` itself, so a `t` just inside a grid
+/// interval gives the one-sided limit of the torque there.
+pub fn torque_between_steps(
+    arm: &Planar3,
+    gains: &Gains,
+    reference: &dyn Reference,
+    rec: &Record,
+    t: f64,
+) -> Vec3<f64> {
+    if rec.len() < 2 {
+        return [f64::NAN; 3];
+    }
+    let k = rec.t.partition_point(|&s| s <= t).clamp(1, rec.len() - 1);
+    let (t0, t1) = (rec.t[k - 1], rec.t[k]);
+    let s = if t1 > t0 {
+        ((t - t0) / (t1 - t0)).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let lerp =
+        |v: &[Vec3<f64>]| -> Vec3<f64> { std::array::from_fn(|i| v[k - 1][i] + s * (v[k][i] - v[k - 1][i])) };
+    let (e, edot) = (lerp(&rec.e), lerp(&rec.edot));
+    let (q_d, qd_d, qdd_d) = reference.sample(t);
+    let q: Vec3<f64> = std::array::from_fn(|i| q_d[i] - e[i]);
+    let qd: Vec3<f64> = std::array::from_fn(|i| qd_d[i] - edot[i]);
+    crate::controller::commanded_torque(arm, gains, (&q, &qd), (&q_d, &qd_d, &qdd_d))
+}
+
+/// Per grid interval and joint: the simulated max |tau_i| and an estimate of what sampling
+/// can miss, measured the way the checker's bounds are stated (paper (20), per interval).
+///
+/// A deformed optimal trajectory's acceleration jumps at the optimal nodes, and so does the
+/// commanded torque; the reference takes the following piece's value at a node, so interval
+/// n's bound holds on [t0, t1) (the last one on the closed interval). Hence the max takes the
+/// record's samples in [t0, t1) and the torque at both ends as the limit from inside (the
+/// reference sampled a millionth of the interval inside, the error state interpolated), never
+/// the next piece's value at t1 nor an interpolation across the jump, which
+/// [`max_abs_torque_per_interval`] (closed intervals) includes. The slack is
+/// [`interpolation_slack`]'s max |second difference| / 8, but over the sample triples inside
+/// one optimal piece only (`pieces[n]` is interval n's piece), so a jump does not inflate it.
+///
+/// `rec` must come from simulating `reference` with `gains`; returns (max, slack), one entry
+/// per interval. A reference that cannot be sampled gives NaN, which fails any comparison.
+pub fn interval_maxima(
+    arm: &Planar3,
+    gains: &Gains,
+    reference: &dyn Reference,
+    rec: &Record,
+    knots: &[f64],
+    pieces: &[usize],
+) -> (Vec<Vec3<f64>>, Vec<Vec3<f64>>) {
+    let n_int = knots.len().saturating_sub(1);
+    let mut max = vec![[0.0f64; 3]; n_int];
+    let mut slack = vec![[0.0f64; 3]; n_int];
+    // sample index range of interval n: [t0, t1), the last one [t0, t1]
+    let range = |n: usize| {
+        let lo = rec.t.partition_point(|&s| s < knots[n]);
+        let hi = if n + 1 == n_int {
+            rec.t.partition_point(|&s| s <= knots[n + 1])
+        } else {
+            rec.t.partition_point(|&s| s < knots[n + 1])
+        };
+        (lo, hi.max(lo))
+    };
+    for n in 0..n_int {
+        let (a, b) = (knots[n], knots[n + 1]);
+        let (lo, hi) = range(n);
+        let mut m = [0.0f64; 3];
+        for tau in &rec.tau[lo..hi] {
+            for i in 0..3 {
+                m[i] = m[i].max(tau[i].abs());
+            }
+        }
+        let inset = 1e-6 * (b - a);
+        for t in [a + inset, b - inset] {
+            let tau = torque_between_steps(arm, gains, reference, rec, t);
+            for i in 0..3 {
+                // NaN (a reference that cannot be sampled) must poison the max
+                m[i] = if tau[i].is_nan() {
+                    f64::NAN
+                } else {
+                    m[i].max(tau[i].abs())
+                };
+            }
+        }
+        max[n] = m;
+    }
+    // slack per run of intervals on the same optimal piece
+    let mut start = 0;
+    while start < n_int {
+        let mut end = start;
+        while end + 1 < n_int && pieces.get(end + 1) == pieces.get(start) {
+            end += 1;
+        }
+        let (lo, _) = range(start);
+        let (_, hi) = range(end);
+        let mut sl = [0.0f64; 3];
+        if hi >= lo + 3 {
+            for w in rec.tau[lo..hi].windows(3) {
+                for i in 0..3 {
+                    sl[i] = sl[i].max((w[2][i] - 2.0 * w[1][i] + w[0][i]).abs() / 8.0);
+                }
+            }
+        }
+        slack[start..=end].fill(sl);
+        start = end + 1;
+    }
+    (max, slack)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -577,3 +577,87 @@ fn one_second_at_half_a_millisecond_is_fast() {
     // the example, since tests share the machine with parallel builds and other tests.
     assert!(best < 0.25, "took {best} s");
 }
+
+/// A reference whose joint acceleration jumps at t = 0.5 (as a deformed optimal trajectory's
+/// does at its optimal nodes): qddot = a1 before, a2 from 0.5 on (the next piece's value).
+fn jumping(a1: Vec3<f64>, a2: Vec3<f64>) -> impl Reference {
+    FnReference::new(1.0, move |t: f64| {
+        let q0 = [0.2, 1.2, -0.4];
+        let mut q = [0.0; 3];
+        let mut qd = [0.0; 3];
+        let mut qdd = [0.0; 3];
+        for i in 0..3 {
+            if t < 0.5 {
+                q[i] = q0[i] + 0.5 * a1[i] * t * t;
+                qd[i] = a1[i] * t;
+                qdd[i] = a1[i];
+            } else {
+                let (qh, vh, s) = (q0[i] + 0.125 * a1[i], 0.5 * a1[i], t - 0.5);
+                q[i] = qh + vh * s + 0.5 * a2[i] * s * s;
+                qd[i] = vh + a2[i] * s;
+                qdd[i] = a2[i];
+            }
+        }
+        (q, qd, qdd)
+    })
+}
+
+#[test]
+fn interval_maxima_are_half_open_at_a_torque_jump() {
+    let arm = arm();
+    let reference = jumping([0.5, 0.5, 0.5], [60.0, 60.0, 60.0]);
+    let gains = Gains::PAPER;
+    let rec = simulate(
+        &arm,
+        &reference,
+        &gains,
+        &mut DisturbanceModel::None,
+        DEFAULT_STEP,
+    )
+    .unwrap();
+    let knots = [0.0, 0.25, 0.5, 0.75, 1.0];
+    let pieces = [0, 0, 1, 1];
+    let (max, slack) = sim::interval_maxima(&arm, &gains, &reference, &rec, &knots, &pieces);
+    let closed = max_abs_torque_per_interval(&rec, &knots);
+    // truth on [0.25, 0.5): the undisturbed torque is the inverse dynamics of the reference,
+    // sampled densely strictly inside, with the left limit at 0.5
+    let mut truth = [0.0f64; 3];
+    for k in 0..=10_000 {
+        let t = 0.25 + 0.25 * (k as f64 / 10_000.0) * (1.0 - 1e-9);
+        let (q, qd, qdd) = reference.sample(t);
+        let tau = arm.inverse_dynamics(&q, &qd, &qdd);
+        for i in 0..3 {
+            truth[i] = truth[i].max(tau[i].abs());
+        }
+    }
+    for i in 0..3 {
+        assert!(
+            (max[1][i] - truth[i]).abs() <= 1e-6 * (1.0 + truth[i]),
+            "joint {i}: half-open max {} vs truth {}",
+            max[1][i],
+            truth[i]
+        );
+        // the closed measurement also takes the next piece's torque at t = 0.5
+        assert!(
+            closed[1][i] >= max[1][i],
+            "joint {i}: {} vs {}",
+            closed[1][i],
+            max[1][i]
+        );
+        // the jump does not inflate the slack: smooth inside each piece (quadratic q)
+        assert!(slack[1][i] < 1e-6, "joint {i}: slack {}", slack[1][i]);
+    }
+    // ... which is far larger here: the closed measurement would call a sound bound broken
+    assert!(
+        (0..3).any(|i| closed[1][i] > 2.0 * max[1][i]),
+        "closed {:?} vs half-open {:?}",
+        closed[1],
+        max[1]
+    );
+    // the last interval is closed at t_h
+    let (q, qd, qdd) = reference.sample(1.0);
+    let tau_end = arm.inverse_dynamics(&q, &qd, &qdd);
+    for i in 0..3 {
+        assert!(max[3][i] >= tau_end[i].abs() - 1e-9);
+    }
+}

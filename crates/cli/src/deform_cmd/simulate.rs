@@ -1,7 +1,9 @@
 //! `--simulate`: the closed-loop simulator of the `sim` crate as independent truth for the
 //! sound bound. Every model of the disturbance set runs on the deformed motion; per grid
-//! interval and joint the largest simulated |tau_i| is compared with tau_i,bound. A simulated
-//! torque above its bound means the bound is wrong, which is a bug (exit 1), not a verdict.
+//! interval and joint the largest simulated |tau_i| is compared with tau_i,bound, measured on
+//! [t0, t1) as the bound holds (`sim::interval_maxima`: the commanded torque jumps at optimal
+//! nodes, and the value after the jump belongs to the next interval). A simulated torque above
+//! its bound means the bound is wrong, which is a bug (exit 1), not a verdict.
 
 use super::query::Query;
 use crate::common::{CliError, fmt_num};
@@ -94,7 +96,8 @@ pub struct Simulation {
     pub max_error: [f64; 3],
     /// Per joint, the largest simulated |edot_i| (rad/s).
     pub max_error_rate: [f64; 3],
-    /// Per joint, what the sampled maxima may miss between steps (sim's estimate, N m).
+    /// Per joint, what the sampled maxima may miss between steps (sim's estimate within the
+    /// optimal pieces, N m).
     pub interpolation_slack: [f64; 3],
     /// Simulated torques above their bounds (empty when the bound holds).
     pub violations: Vec<Violation>,
@@ -141,6 +144,7 @@ pub fn run(q: &Query, deformed: &deform::Deformed<'_>) -> Result<Simulation, Cli
     let reference = SamplerReference(JointSampler::new(&q.arm, deformed));
     let g = q.header.query.gains;
     let gains = sim::Gains { kp: g.kp, kv: g.kv };
+    let pieces: Vec<usize> = r.intervals.iter().map(|ir| ir.piece).collect();
     let runs: Vec<Run> = set
         .entries
         .par_iter()
@@ -148,12 +152,18 @@ pub fn run(q: &Query, deformed: &deform::Deformed<'_>) -> Result<Simulation, Cli
             let mut model = m.model.clone();
             let rec = sim::simulate(&q.arm, &reference, &gains, &mut model, sim::DEFAULT_STEP)
                 .map_err(|e| CliError::internal(format!("simulation `{}` failed: {e}", m.name)))?;
+            // half-open intervals, as the bounds hold: the torque jumps at optimal nodes
+            let (per_interval, slacks) =
+                sim::interval_maxima(&q.arm, &gains, &reference, &rec, &knots, &pieces);
+            let slack = slacks
+                .iter()
+                .fold([0.0f64; 3], |m, s| std::array::from_fn(|i| m[i].max(s[i])));
             Ok(Run {
                 name: m.name.clone(),
-                per_interval: sim::max_abs_torque_per_interval(&rec, &knots),
+                per_interval,
                 e: rec.max_abs_error(),
                 edot: rec.max_abs_error_rate(),
-                slack: sim::interpolation_slack(&rec),
+                slack,
                 tau: rec.tau,
                 t: rec.t,
             })
