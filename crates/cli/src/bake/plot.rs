@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 /// Flags of `ocp-bake plot`.
 #[derive(Debug, Args)]
 #[command(after_help = "\
-Example:
+Examples:
   ocp-bake plot trajectories/paper.lib --entry paper -o paper.svg
   ocp-bake plot trajectories/planar3.lib --entry 3 -o entry3.svg --snapshots 8")]
 pub struct PlotArgs {
