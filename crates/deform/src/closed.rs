@@ -17,6 +17,7 @@
 //! All model constants are kept as intervals computed from the robot's parameters, so the
 //! interval evaluation encloses the exact real model (their rounding included).
 
+use robot::interval::{round_down, round_up};
 use robot::{Interval, Mat3, Planar3, Scalar};
 
 /// Sines and cosines a box evaluation needs, computed once: absolute link angles theta_a and
@@ -57,12 +58,15 @@ impl Trig<Interval> {
     /// `d_rel[a]` on the relative angles: sin and cos are 1-Lipschitz, so
     /// f(x + d) in f(x) + [-|d|, |d|]; clamped to [-1, 1].
     pub fn widened(&self, d_abs: &[f64; 3], d_rel: &[f64; 3]) -> Self {
+        // v + [-d, d] rounded outward, intersected with [-1, 1] where they meet, written
+        // out (this runs 12 times per box)
         let w = |v: Interval, d: f64| {
             if d == 0.0 {
                 return v;
             }
-            let r = v + Interval::new(-d, d);
-            r.intersect(Interval::new(-1.0, 1.0)).unwrap_or(r)
+            let lo = round_down(v.lo() - d).max(-1.0);
+            let hi = round_up(v.hi() + d).min(1.0);
+            Interval::try_new(lo, hi).unwrap_or_else(|| v + Interval::new(-d, d))
         };
         Self {
             c_abs: std::array::from_fn(|a| w(self.c_abs[a], d_abs[a])),
@@ -76,20 +80,47 @@ impl Trig<Interval> {
 /// Monomials qdot_k qdot_n, k <= n, in the order (00, 11, 22, 01, 02, 12).
 const MONO: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
 
-/// The closed-form model with its constants as intervals.
+/// The model constants of the closed form in one scalar type: intervals enclosing the exact
+/// reals for the sound evaluation, their midpoints for the f64 one (converted once, not per
+/// use).
+#[derive(Debug, Clone)]
+pub struct Consts<T> {
+    l: [T; 3],
+    /// M = a + b c2 + c c3 + d c23 (each symmetric).
+    m: [Mat3<T>; 4],
+    /// (C qdot)_j = sum_mono (k2 s2 + k3 s3 + k23 s23) mono: coefficients [j][mono][trig].
+    h: [[[T; 3]; 6]; 3],
+    /// Gravity weights w_a.
+    w: [T; 3],
+    /// Coefficients of cos q2 in M_12, of cos q3 in M_23, of cos(q2 + q3) in M_13.
+    beta: T,
+    gamma: T,
+    delta: T,
+}
+
+impl Consts<Interval> {
+    /// The same constants at the intervals' midpoints.
+    fn mid(&self) -> Consts<f64> {
+        let m = |v: Interval| v.mid();
+        Consts {
+            l: self.l.map(m),
+            m: self.m.map(|a| a.map(|r| r.map(m))),
+            h: self.h.map(|a| a.map(|r| r.map(m))),
+            w: self.w.map(m),
+            beta: m(self.beta),
+            gamma: m(self.gamma),
+            delta: m(self.delta),
+        }
+    }
+}
+
+/// The closed-form model with its constants as intervals (and their midpoints for f64).
 #[derive(Debug, Clone)]
 pub struct ClosedForm {
-    l: [Interval; 3],
-    /// M = a + b c2 + c c3 + d c23 (each symmetric).
-    m: [Mat3<Interval>; 4],
-    /// (C qdot)_j = sum_mono (k2 s2 + k3 s3 + k23 s23) mono: coefficients [j][mono][trig].
-    h: [[[Interval; 3]; 6]; 3],
-    /// Gravity weights w_a.
-    w: [Interval; 3],
-    /// Coefficients of cos q2 in M_12, of cos q3 in M_23, of cos(q2 + q3) in M_13.
-    beta: Interval,
-    gamma: Interval,
-    delta: Interval,
+    iv: Consts<Interval>,
+    pt: Consts<f64>,
+    /// Which terms b, c, d of M = a + b c2 + c c3 + d c23 are nonzero, per entry.
+    m_nz: [[[bool; 3]; 3]; 4],
     viscous: [f64; 3],
     coulomb: [f64; 3],
     smoothing: f64,
@@ -173,7 +204,8 @@ impl ClosedForm {
         let w = std::array::from_fn(|a| {
             (a..3).fold(p(0.0), |acc, i| acc + lever(i, a) * arm.mass[i]) * arm.gravity
         });
-        Self {
+        let m_nz = m.map(|a| a.map(|r| r.map(|v| v != p(0.0))));
+        let iv = Consts {
             l: arm.length.map(p),
             beta: m[1][0][1],
             gamma: m[2][1][2],
@@ -181,6 +213,11 @@ impl ClosedForm {
             m,
             h,
             w,
+        };
+        Self {
+            pt: iv.mid(),
+            iv,
+            m_nz,
             viscous: arm.viscous,
             coulomb: arm.coulomb,
             smoothing: arm.friction_smoothing,
@@ -193,17 +230,27 @@ impl ClosedForm {
 pub trait ClosedScalar: Scalar + Copy {
     /// The constant `c` in this type.
     fn of(c: Interval) -> Self;
+    /// The closed form's constants in this type.
+    fn consts(cf: &ClosedForm) -> &Consts<Self>;
 }
 impl ClosedScalar for Interval {
     #[inline]
     fn of(c: Interval) -> Self {
         c
     }
+    #[inline]
+    fn consts(cf: &ClosedForm) -> &Consts<Self> {
+        &cf.iv
+    }
 }
 impl ClosedScalar for f64 {
     #[inline]
     fn of(c: Interval) -> Self {
         c.mid()
+    }
+    #[inline]
+    fn consts(cf: &ClosedForm) -> &Consts<Self> {
+        &cf.pt
     }
 }
 
@@ -212,13 +259,14 @@ impl ClosedForm {
     #[inline]
     pub fn mass_matrix<T: ClosedScalar>(&self, tr: &Trig<T>) -> Mat3<T> {
         let [c2, c3, c23] = tr.c_rel;
+        let m = &T::consts(self).m;
         let mut out = [[T::cst(0.0); 3]; 3];
         for j in 0..3 {
             for k in j..3 {
-                let mut v = T::of(self.m[0][j][k]);
+                let mut v = m[0][j][k];
                 for (n, c) in [(1, c2), (2, c3), (3, c23)] {
-                    if self.m[n][j][k] != Interval::point(0.0) {
-                        v = v + T::of(self.m[n][j][k]) * c;
+                    if self.m_nz[n][j][k] {
+                        v = v + m[n][j][k] * c;
                     }
                 }
                 out[j][k] = v;
@@ -239,7 +287,8 @@ impl ClosedForm {
     #[inline]
     pub fn coriolis<T: ClosedScalar>(&self, tr: &Trig<T>, qd: &[T; 3]) -> [T; 3] {
         let [s2, s3, s23] = tr.s_rel;
-        let (b, g, d) = (T::of(self.beta), T::of(self.gamma), T::of(self.delta));
+        let k = T::consts(self);
+        let (b, g, d) = (k.beta, k.gamma, k.delta);
         let [a1, a2, a3] = *qd;
         let q12 = a1 + a2;
         let q23 = a2 + a3;
@@ -265,8 +314,8 @@ impl ClosedForm {
         std::array::from_fn(|j| {
             let mut v = T::cst(0.0);
             for (i, m) in mono.iter().enumerate() {
-                let c = &self.h[j][i];
-                let coef = T::of(c[0]) * s2 + T::of(c[1]) * s3 + T::of(c[2]) * s23;
+                let c = &T::consts(self).h[j][i];
+                let coef = c[0] * s2 + c[1] * s3 + c[2] * s23;
                 v = v + coef * *m;
             }
             v
@@ -277,9 +326,10 @@ impl ClosedForm {
     #[inline]
     pub fn gravity<T: ClosedScalar>(&self, tr: &Trig<T>) -> [T; 3] {
         let [c1, c2, c3] = tr.c_abs;
-        let g3 = T::of(self.w[2]) * c3;
-        let g2 = T::of(self.w[1]) * c2 + g3;
-        let g1 = T::of(self.w[0]) * c1 + g2;
+        let w = &T::consts(self).w;
+        let g3 = w[2] * c3;
+        let g2 = w[1] * c2 + g3;
+        let g1 = w[0] * c1 + g2;
         [g1, g2, g3]
     }
 
@@ -304,7 +354,7 @@ impl ClosedForm {
     /// the third joint takes the rest of v_phi.
     #[inline]
     pub fn inverse_jacobian<T: ClosedScalar>(&self, tr: &Trig<T>, v: &[T; 3]) -> [T; 3] {
-        let [l1, l2, l3] = self.l.map(T::of);
+        let [l1, l2, l3] = T::consts(self).l;
         let [c1, c2, c3] = tr.c_abs;
         let [s1, s2, s3] = tr.s_abs;
         let vwx = v[0] + l3 * s3 * v[2];
@@ -323,7 +373,7 @@ impl ClosedForm {
         let mut ax = T::cst(0.0);
         let mut ay = T::cst(0.0);
         for a in 0..3 {
-            let w2 = om[a].sqr() * T::of(self.l[a]);
+            let w2 = om[a].sqr() * T::consts(self).l[a];
             ax = ax - tr.c_abs[a] * w2;
             ay = ay - tr.s_abs[a] * w2;
         }
@@ -361,7 +411,7 @@ impl ClosedForm {
     /// The shared factors of J^-1 at the box `tr`.
     #[inline]
     pub fn inverse_jacobian_factors<T: ClosedScalar>(&self, tr: &Trig<T>) -> InverseJacobian<T> {
-        let [l1, l2, l3] = self.l.map(T::of);
+        let [l1, l2, l3] = T::consts(self).l;
         let sq2 = tr.s_rel[0];
         InverseJacobian {
             l3s3: l3 * tr.s_abs[2],
@@ -393,9 +443,9 @@ impl ClosedForm {
         q2_min: f64,
         q2_max: f64,
     ) -> Result<([Interval; 3], Trig<Interval>), robot::IkError> {
-        let [l1, l2, l3] = self.l;
+        let [l1, l2, l3] = self.iv.l;
         let phi = x[2];
-        let (cphi, sphi) = (phi.cos(), phi.sin());
+        let (sphi, cphi) = phi.sin_cos();
         let wx = x[0] - cphi * l3;
         let wy = x[1] - sphi * l3;
         let r2 = wx.sqr() + wy.sqr();
@@ -428,11 +478,13 @@ impl ClosedForm {
         let th2 = q1 + q2;
         let q3 = phi - th2;
         let q23 = phi - q1;
+        let ((s1, c1), (s12, c12)) = (q1.sin_cos(), th2.sin_cos());
+        let ((s3, c3), (s23, c23)) = (q3.sin_cos(), q23.sin_cos());
         let tr = Trig {
-            c_abs: [q1.cos(), th2.cos(), cphi],
-            s_abs: [q1.sin(), th2.sin(), sphi],
-            c_rel: [c2, q3.cos(), q23.cos()],
-            s_rel: [s2, q3.sin(), q23.sin()],
+            c_abs: [c1, c12, cphi],
+            s_abs: [s1, s12, sphi],
+            c_rel: [c2, c3, c23],
+            s_rel: [s2, s3, s23],
         };
         Ok(([q1, q2, q3], tr))
     }
@@ -549,7 +601,7 @@ mod tests {
         let nz = |n: usize| -> Vec<(usize, usize)> {
             (0..3)
                 .flat_map(|j| (j..3).map(move |k| (j, k)))
-                .filter(|&(j, k)| cf.m[n][j][k] != z)
+                .filter(|&(j, k)| cf.iv.m[n][j][k] != z)
                 .collect()
         };
         assert_eq!(nz(1), vec![(0, 0), (0, 1)]);

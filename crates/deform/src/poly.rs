@@ -11,6 +11,7 @@
 //! every operation outward).
 
 use robot::Interval;
+use robot::interval::{round_down, round_up};
 
 /// A cubic in Taylor form about the left end of its interval:
 /// p(s) = c0 + c1 s + c2 s^2 + c3 s^3 (`self.0[k]` = ck), s >= 0 in seconds (the power form of (6)/(8)).
@@ -129,7 +130,7 @@ impl Coef for Ball {
     #[inline]
     fn to_interval(self) -> Interval {
         let e = self.e * ERR_INFLATION;
-        let (lo, hi) = ((self.v - e).next_down(), (self.v + e).next_up());
+        let (lo, hi) = (round_down(self.v - e), round_up(self.v + e));
         if lo <= hi {
             Interval::new(lo, hi)
         } else {

@@ -8,9 +8,12 @@
 //! accounted for by rounding every computed end *outward*:
 //!
 //! * `+ - * /` and `sqrt` are correctly rounded in IEEE 754 (round to nearest), so the
-//!   exact result is within half an ulp of the computed one; each end is moved one ulp
-//!   outward with [`f64::next_down`] / [`f64::next_up`], which always covers it (also on
-//!   overflow: `next_down(inf) = f64::MAX`, and with gradual underflow).
+//!   exact result is within half an ulp of the computed one; each end is moved at least one
+//!   ulp outward, which always covers it (also on overflow, where the end becomes
+//!   `f64::MAX` at worst, and with gradual underflow). The move is the branch-free
+//!   [`round_up`] / [`round_down`]: bit for bit [`f64::next_up`] / [`f64::next_down`] for
+//!   every number except a few tiny ones (|v| <= 2^-1020, where it may move two ulps), about
+//!   half the instructions (see [`round_up`] for the proof).
 //! * `sin`, `cos`, `tanh`, `acos`, `atan2` come from the platform's libm, which is not
 //!   correctly rounded: glibc documents at most 1 ulp (2 for `tanh`), musl/FreeBSD msun and
 //!   macOS stay below 1 ulp. Each end is widened by [`TRANSCENDENTAL_MARGIN_ULPS`] ulps
@@ -51,8 +54,8 @@ use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssi
 /// The margin, in ulps of the result, by which the ends of every libm-computed function
 /// (`sin`, `cos`, `tanh`, `acos`, `atan2`) are widened outward, at least.
 ///
-/// The widening is `|v| * 2^-49 + 8 * 2^-1074` followed by one [`f64::next_down`] /
-/// [`f64::next_up`]; since ulp(v) <= |v| * 2^-52 for normal `v` and ulp = 2^-1074 for
+/// The widening is `|v| * 2^-49 + 8 * 2^-1074` followed by one [`round_down`] /
+/// [`round_up`] (at least one ulp); since ulp(v) <= |v| * 2^-52 for normal `v` and ulp = 2^-1074 for
 /// subnormal `v`, that is never less than 8 ulps (and at most about 17).
 pub const TRANSCENDENTAL_MARGIN_ULPS: u32 = 8;
 
@@ -80,28 +83,72 @@ pub struct Interval {
     hi: f64,
 }
 
+/// 2^-53 (1 + 2^-52): |v| times this is a little more than half an ulp of v (see
+/// [`round_up`]).
+const HALF_ULP_UP: f64 = (1.0 + f64::EPSILON) / (1u64 << 53) as f64;
+/// The smallest subnormal, 2^-1074.
+const TINY: f64 = f64::from_bits(1);
+
+/// A float `>= f64::next_up(v)`: the sound upper end of a correctly rounded result `v`,
+/// branch-free; NaN stays NaN.
+///
+/// `round_up(v) = fl(v + fl(fl(|v| c) + 2^-1074))` with c = 2^-53 (1 + 2^-52), and
+/// `-f64::MAX` for `v = -inf` (as `next_up`). Why it is at least `next_up(v)`, and equal to it
+/// for |v| >= 2^-1019: let |v| = m 2^e with m in [1, 2), u = 2^(e-52) its ulp, and
+/// s = fl(fl(|v| c) + 2^-1074) the step.
+///
+/// * Lower bound on s. fl(|v| c) >= |v| c (1 - 2^-53) = m (u/2) (1 + 2^-53 - 2^-105) > u/2
+///   when the product is normal; when it is subnormal its error is at most 2^-1075 and the
+///   added 2^-1074 (exact: both are multiples of 2^-1074 below 2^-1021) restores s > u/2 (and
+///   s >= 2^-1074 > 0 for v = 0 or subnormal v). Rounding is monotone, so fl(v + s) with
+///   s > u/2 is at least the float above v whenever the floats next to v are u apart, and
+///   when v is a negative power of two (spacing u/2 above it) s > u/2 > u/4 likewise.
+///   Hence round_up(v) >= next_up(v) for every finite v. Infinities: `inf + inf = inf`;
+///   `-inf` is caught explicitly.
+/// * Upper bound, for |v| >= 2^-1019 (u >= 8 * 2^-1074): fl(|v| c) is within a relative
+///   2^-53 of m (u/2)(1 + 2^-52) when normal, within 2^-1075 when subnormal, so
+///   s < u (1 + 2^-51) + 3 * 2^-1075 < 3u/2 and the exact v + s is nearer to v + u than to
+///   any other float; when v is a negative power of two (m = 1, floats u/2 apart above it),
+///   s <= u/2 + u 2^-53 + 2^-1074 < u/2 + u/4, so fl(v + s) = v + u/2. Either way
+///   fl(v + s) = next_up(v), bit for bit.
+///
+/// The tests compare it with `next_up` over every exponent and 10^7 random bit patterns.
+#[inline(always)]
+pub fn round_up(v: f64) -> f64 {
+    let r = v + (v.abs() * HALF_ULP_UP + TINY);
+    if v == f64::NEG_INFINITY { -f64::MAX } else { r }
+}
+
+/// A float `<= f64::next_down(v)`: `-round_up(-v)` (rounding to nearest is symmetric), so
+/// the same proof holds; `f64::MAX` for `v = inf`.
+#[inline(always)]
+pub fn round_down(v: f64) -> f64 {
+    let r = v - (v.abs() * HALF_ULP_UP + TINY);
+    if v == f64::INFINITY { f64::MAX } else { r }
+}
+
 /// One ulp down (sound lower end of a correctly rounded result).
 #[inline(always)]
 fn dn(v: f64) -> f64 {
-    v.next_down()
+    round_down(v)
 }
 
 /// One ulp up (sound upper end of a correctly rounded result).
 #[inline(always)]
 fn up(v: f64) -> f64 {
-    v.next_up()
+    round_up(v)
 }
 
 /// Sound lower end of a libm result (see [`TRANSCENDENTAL_MARGIN_ULPS`]).
 #[inline(always)]
 fn tdn(v: f64) -> f64 {
-    (v - (v.abs() * TRANS_REL + TRANS_ABS)).next_down()
+    dn(v - (v.abs() * TRANS_REL + TRANS_ABS))
 }
 
 /// Sound upper end of a libm result (see [`TRANSCENDENTAL_MARGIN_ULPS`]).
 #[inline(always)]
 fn tup(v: f64) -> f64 {
-    (v + (v.abs() * TRANS_REL + TRANS_ABS)).next_up()
+    up(v + (v.abs() * TRANS_REL + TRANS_ABS))
 }
 
 /// Minimum of two non-NaN numbers (a single `minsd`).
@@ -120,14 +167,14 @@ fn max(a: f64, b: f64) -> f64 {
 #[inline(always)]
 fn quarter_turns_lb(x: f64) -> f64 {
     let p = x * FRAC_2_PI;
-    (p - p.abs() * QUARTER_REL).next_down()
+    dn(p - p.abs() * QUARTER_REL)
 }
 
 /// An upper bound on `x * 2 / pi`.
 #[inline(always)]
 fn quarter_turns_ub(x: f64) -> f64 {
     let p = x * FRAC_2_PI;
-    (p + p.abs() * QUARTER_REL).next_up()
+    up(p + p.abs() * QUARTER_REL)
 }
 
 /// `floor(x)` for |x| < 2^52, without a libm call (`roundsd` needs SSE4.1).
@@ -338,6 +385,43 @@ impl Interval {
     #[inline]
     pub fn cos(self) -> Interval {
         self.trig(f64::cos, 0)
+    }
+
+    /// (sine, cosine) at once: exactly [`Interval::sin`] and [`Interval::cos`], sharing the
+    /// range reduction and the libm calls (one `sincos` per end instead of a `sin` and a `cos`).
+    #[inline]
+    pub fn sin_cos(self) -> (Interval, Interval) {
+        const FULL: Interval = Interval { lo: -1.0, hi: 1.0 };
+        if self.is_entire() {
+            return (Interval::ENTIRE, Interval::ENTIRE);
+        }
+        let (a, b) = (self.lo, self.hi);
+        if !(a.abs() <= TRIG_MAX_ARG && b.abs() <= TRIG_MAX_ARG) {
+            return (FULL, FULL);
+        }
+        let k_lo = ceil_i64(quarter_turns_lb(a));
+        let k_hi = floor_i64(quarter_turns_ub(b));
+        let n = k_hi - k_lo + 1;
+        if n >= 4 {
+            return (FULL, FULL);
+        }
+        let (sa, ca) = a.sin_cos();
+        let (sb, cb) = b.sin_cos();
+        let has = |r: i64| n > 0 && (r - k_lo).rem_euclid(4) < n;
+        let range = |fa: f64, fb: f64, max_at: i64| {
+            let lo = if has(max_at + 2) {
+                -1.0
+            } else {
+                max(tdn(min(fa, fb)), -1.0)
+            };
+            let hi = if has(max_at) {
+                1.0
+            } else {
+                min(tup(max(fa, fb)), 1.0)
+            };
+            Interval { lo, hi }
+        };
+        (range(sa, sb, 1), range(ca, cb, 0))
     }
 
     /// Range of `f` = sin (`max_at = 1`) or cos (`max_at = 0`) over the interval: `f` has
@@ -938,6 +1022,93 @@ mod tests {
             }
             let r = (x * 1e-3 + y).sin() - (x / 7.0).cos() * y.tanh();
             prop_assert!(r.lo() <= r.hi());
+        }
+    }
+
+    /// `round_up` / `round_down` against `next_up` / `next_down`: never narrower, and bit
+    /// for bit equal for |v| >= 2^-1019 (and for 0), on every exponent with special and
+    /// random mantissas and on 10^7 random bit patterns.
+    #[test]
+    fn fast_rounding_is_next_up_and_next_down() {
+        let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+        let mut rnd = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let check = |v: f64| {
+            let (u, d) = (round_up(v), round_down(v));
+            if v.is_nan() {
+                assert!(u.is_nan() && d.is_nan());
+                return;
+            }
+            assert!(u >= v.next_up() && d <= v.next_down(), "{v:e}: {u:e}, {d:e}");
+            if v.abs() >= 2f64.powi(-1019) || v == 0.0 {
+                assert_eq!(u.to_bits(), v.next_up().to_bits(), "up {v:e}");
+                assert_eq!(d.to_bits(), v.next_down().to_bits(), "down {v:e}");
+            }
+        };
+        let specials = [
+            0.0,
+            -0.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MAX,
+            -f64::MAX,
+        ];
+        for v in specials {
+            check(v);
+        }
+        let mant = [
+            0u64,
+            1,
+            2,
+            3,
+            (1 << 51) - 1,
+            1 << 51,
+            (1 << 51) + 1,
+            (1 << 52) - 2,
+            (1 << 52) - 1,
+        ];
+        for e in 0..2047u64 {
+            for sign in [0u64, 1] {
+                for m in mant {
+                    check(f64::from_bits(sign << 63 | e << 52 | m));
+                }
+                for _ in 0..200 {
+                    check(f64::from_bits(sign << 63 | e << 52 | (rnd() & ((1 << 52) - 1))));
+                }
+            }
+        }
+        for _ in 0..10_000_000 {
+            check(f64::from_bits(rnd()));
+        }
+    }
+
+    /// `sin_cos` is exactly `sin` and `cos`.
+    #[test]
+    fn sin_cos_is_sin_and_cos() {
+        let mut state: u64 = 0x2545_F491_4F6C_DD1D;
+        let mut rnd = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for k in 0..200_000 {
+            let c = (rnd() - 0.5) * [1.0, 10.0, 100.0, 1e7][k % 4];
+            let w = [0.0, 1e-9, 1e-3, 0.3, 2.0, 7.0][k % 6] * rnd();
+            let x = Interval::new(c, c + w);
+            assert_eq!(x.sin_cos(), (x.sin(), x.cos()), "{x:e}");
+        }
+        for x in [
+            Interval::ENTIRE,
+            Interval::new(0.0, f64::INFINITY),
+            Interval::point(0.0),
+        ] {
+            assert_eq!(x.sin_cos(), (x.sin(), x.cos()));
         }
     }
 
