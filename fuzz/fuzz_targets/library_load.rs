@@ -1,14 +1,15 @@
 //! Fuzzes the library loader, `library::format::from_bytes`: no input may panic, hang or make
 //! it allocate more than a small multiple of the input's size.
 //!
-//! The BLAKE3 checksum rejects almost every mutation before bincode sees it, so each input is
-//! also tried with its header repaired (a valid length and checksum over the bytes after the
-//! header) or, when it has no header, as a bare payload behind a valid one. A library that
-//! loads must encode and load again to the same bytes.
+//! The BLAKE3 checksums (of the index, and of each entry's payload) reject almost every
+//! mutation before bincode sees it, so each input is also tried resealed
+//! (`library::format::reseal`: the index length and checksum repaired, and each entry's
+//! offset, length and checksum when the index decodes; an input without a header becomes a
+//! bare index). A library that loads must encode and load again to the same bytes.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use library::format::{HEADER_LEN, MAGIC, frame, from_bytes, to_bytes};
+use library::format::{from_bytes, reseal, to_bytes};
 
 fn check(bytes: &[u8]) {
     if let Ok(lib) = from_bytes(bytes, "fuzz") {
@@ -20,11 +21,5 @@ fn check(bytes: &[u8]) {
 
 fuzz_target!(|data: &[u8]| {
     check(data);
-    let sealed = if data.len() >= HEADER_LEN && data[..8] == MAGIC {
-        let fingerprint: [u8; 32] = data[12..44].try_into().expect("32 bytes");
-        frame(&fingerprint, &data[HEADER_LEN..])
-    } else {
-        frame(&[0; 32], data)
-    };
-    check(&sealed);
+    check(&reseal(data));
 });

@@ -90,14 +90,15 @@ fn libraries_that_cannot_be_used() {
         &["--library", junk.to_str().unwrap(), GOAL],
         &["junk.lib", "not a trajectory library"],
     );
+    // (a flipped byte in the index; one in an entry the query does not use is left alone, see
+    // deform_lazy_load.rs)
     let mut bytes = std::fs::read(library()).unwrap();
-    let last = bytes.len() - 10;
-    bytes[last] ^= 0x5a;
+    bytes[library::format::HEADER_LEN + 10] ^= 0x5a;
     let corrupt = dir.join("corrupt.lib");
     std::fs::write(&corrupt, &bytes).unwrap();
     assert_input_error(
         &["--library", corrupt.to_str().unwrap(), GOAL],
-        &["corrupt.lib", "corrupt"],
+        &["corrupt.lib", "checksum mismatch in its index", "corrupt"],
     );
     // another robot: the same arm with a stronger wrist motor
     let text = std::fs::read_to_string(robot_file()).unwrap();

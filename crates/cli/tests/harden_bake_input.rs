@@ -76,15 +76,21 @@ fn damaged(lib: &Path, dir: &Path) -> Vec<(PathBuf, &'static str)> {
     let i = good.len() - 100;
     c[i] ^= 1;
     put("flipped.lib", c, "checksum mismatch");
+    let mut x = good.clone();
+    x[HEADER_LEN + 3] ^= 1;
+    put("index.lib", x, "checksum mismatch in its index");
     let mut v = good.clone();
     v[8..12].copy_from_slice(&7u32.to_le_bytes());
     put("newer.lib", v, "format version 7 is newer");
-    // a payload that passes its checksum but is not a library (a writer bug or tampering)
+    let mut o = good.clone();
+    o[8..12].copy_from_slice(&1u32.to_le_bytes());
+    put("old.lib", o, "format version 1 is no longer read");
+    // an index that passes its checksum but is not one (a writer bug or tampering)
     let fp: [u8; 32] = good[12..44].try_into().unwrap();
     put(
         "garbage.lib",
-        library::format::frame(&fp, &[0xfd; 40]),
-        "payload does not decode",
+        library::format::frame(&fp, &[0xfd; 40], &[]),
+        "index does not decode",
     );
     out
 }

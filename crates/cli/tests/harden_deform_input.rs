@@ -152,6 +152,20 @@ fn robot_and_library_files_that_cannot_be_used() {
             [&bytes[..8], &99u32.to_le_bytes()[..], &bytes[12..]].concat(),
             "format version 99 is newer",
         ),
+        (
+            "v1.lib",
+            [&bytes[..8], &1u32.to_le_bytes()[..], &bytes[12..]].concat(),
+            "format version 1 is no longer read (this build reads version 2); re-bake it with `ocp-bake`",
+        ),
+        (
+            "index.lib",
+            {
+                let mut b = bytes.clone();
+                b[library::format::HEADER_LEN + 1] ^= 4;
+                b
+            },
+            "checksum mismatch in its index",
+        ),
     ];
     for (name, b, words) in cases {
         let p = dir.join(name);

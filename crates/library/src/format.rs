@@ -1,31 +1,43 @@
 //! The library file format: the only module that knows bincode.
 //!
-//! Layout (all integers little-endian):
+//! Layout, format version 2 (all integers little-endian):
 //!
 //! | bytes | field |
 //! |---|---|
 //! | 8  | magic `LTELIB\r\n` (a CR/LF pair catches text-mode mangling) |
 //! | 4  | format version (u32) |
 //! | 32 | robot fingerprint (BLAKE3 of the robot's parameters) |
-//! | 8  | payload length (u64) |
-//! | 32 | BLAKE3 checksum of the payload |
-//! | .. | payload: bincode 2 (standard config, size-limited) of [`Library`] |
+//! | 8  | index length (u64) |
+//! | 32 | BLAKE3 checksum of the index |
+//! | .. | index: bincode 2 (standard config, size-limited) of the robot name and fingerprint, one record per entry (its [`EntryOutline`], and the offset, length and BLAKE3 checksum of its payload) and the workspace constants |
+//! | .. | entry payloads, back to back in entry order: bincode 2 of the trajectory and the interval summaries |
 //!
-//! bincode is unmaintained upstream; keeping it behind this header means a change of
-//! serialiser is a new format version here and nowhere else.
+//! Why an index: a one-shot `deform` reads the header and the index (a few hundred bytes an
+//! entry, plus the constants), chooses an entry from the outlines and then reads, verifies
+//! and decodes only that entry's bytes ([`LibraryFile`]). A full read ([`read`],
+//! [`from_bytes`]) verifies and decodes every entry and fails on the first damaged one.
+//! The index says where each payload lies, and the payloads must tile the rest of the file
+//! exactly, so truncation and trailing bytes are found from the index and the file's size.
+//!
+//! Version 1 (one checksummed bincode payload of the whole [`Library`]) is refused with
+//! [`LibraryError::OldVersion`]: re-bake. bincode is unmaintained upstream; keeping it
+//! behind this header means a change of serialiser is a new format version here and
+//! nowhere else.
 
-use crate::Library;
-use std::io::Write;
+use crate::{Entry, EntryOutline, IntervalSummary, Library, RobotConstants, Trajectory};
+use serde::{Deserialize, Serialize};
+use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::Path;
+use std::sync::Mutex;
 
 /// The file's magic bytes.
 pub const MAGIC: [u8; 8] = *b"LTELIB\r\n";
-/// The format version this build writes and the newest it reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The format version this build writes, and the only one it reads.
+pub const FORMAT_VERSION: u32 = 2;
 /// Header length in bytes.
 pub const HEADER_LEN: usize = 8 + 4 + 32 + 8 + 32;
-/// Largest payload accepted (bytes): also bincode's limit, so that a corrupt length field
-/// inside the payload can never make the decoder allocate more than this.
+/// Largest index, and largest entry payload, accepted (bytes): a length field beyond it is
+/// refused before anything is allocated for it.
 pub const MAX_PAYLOAD: usize = 1 << 30;
 
 /// Why a library file could not be read or written. Every message names the file.
@@ -64,10 +76,22 @@ pub enum LibraryError {
         path: String,
         /// Version in the file.
         found: u32,
-        /// Newest version this build reads.
+        /// The version this build reads.
         supported: u32,
     },
-    /// Shorter than the header says.
+    /// Written by an older build, in a layout this one no longer reads.
+    #[error(
+        "{path}: library format version {found} is no longer read (this build reads version {supported}); re-bake it with `ocp-bake`"
+    )]
+    OldVersion {
+        /// File.
+        path: String,
+        /// Version in the file.
+        found: u32,
+        /// The version this build reads.
+        supported: u32,
+    },
+    /// Shorter than the header and index say.
     #[error(
         "{path}: library is truncated ({found} of {expected} bytes); re-bake it or restore it from a copy"
     )]
@@ -79,7 +103,7 @@ pub enum LibraryError {
         /// Bytes found.
         found: u64,
     },
-    /// Longer than the header says.
+    /// Longer than the header and index say.
     #[error("{path}: library has {extra} unexpected trailing bytes; the file is damaged, re-bake it")]
     Trailing {
         /// File.
@@ -87,19 +111,55 @@ pub enum LibraryError {
         /// Extra bytes.
         extra: u64,
     },
-    /// The payload's checksum does not match.
-    #[error("{path}: library checksum mismatch: the file is corrupt; re-bake it or restore it from a copy")]
+    /// The index's checksum does not match.
+    #[error(
+        "{path}: library checksum mismatch in its index: the file is corrupt; re-bake it or restore it from a copy"
+    )]
     Checksum {
         /// File.
         path: String,
     },
-    /// The payload passed its checksum but does not decode (a writer bug).
-    #[error("{path}: library payload does not decode ({message}); re-bake it")]
+    /// The index passed its checksum but does not decode (a writer bug or tampering).
+    #[error("{path}: library index does not decode ({message}); re-bake it")]
     Decode {
         /// File.
         path: String,
-        /// bincode's message.
+        /// What is wrong.
         message: String,
+    },
+    /// One entry's payload does not match its checksum in the index.
+    #[error(
+        "{path}: entry {index} `{name}` is corrupt (checksum mismatch); re-bake the library or restore it from a copy"
+    )]
+    EntryChecksum {
+        /// File.
+        path: String,
+        /// 0-based index of the entry.
+        index: usize,
+        /// Its name (control characters escaped).
+        name: String,
+    },
+    /// One entry's payload passed its checksum but does not decode.
+    #[error("{path}: entry {index} `{name}` does not decode ({message}); re-bake the library")]
+    EntryDecode {
+        /// File.
+        path: String,
+        /// 0-based index of the entry.
+        index: usize,
+        /// Its name (control characters escaped).
+        name: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A caller asked for an entry the library does not have (a caller's bug, not the file's).
+    #[error("{path}: the library has {count} entries, no entry {index}")]
+    NoEntry {
+        /// File.
+        path: String,
+        /// Index asked for.
+        index: usize,
+        /// Entries in the library.
+        count: usize,
     },
     /// The library was baked for another robot.
     #[error(
@@ -115,57 +175,237 @@ pub enum LibraryError {
     },
 }
 
-fn config() -> impl bincode::config::Config {
-    bincode::config::standard().with_limit::<MAX_PAYLOAD>()
+/// One entry in the index: its outline and where its payload lies.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(from = "RecordWire", into = "RecordWire")]
+struct Record {
+    outline: EntryOutline,
+    /// From the start of the payload area (the byte after the index).
+    offset: u64,
+    len: u64,
+    checksum: [u8; 32],
 }
 
-/// Decodes a payload with bincode's limit at most 8 times its length (and at least 64 KiB).
+/// A [`Record`] as stored: the same fields, with the two hashes as byte strings.
+#[derive(Serialize, Deserialize)]
+struct RecordWire {
+    name: String,
+    #[serde(with = "f64x6")]
+    start: [f64; 6],
+    #[serde(with = "f64x6")]
+    end: [f64; 6],
+    tf: f64,
+    cost: crate::CostKind,
+    intervals: usize,
+    time_weight: Option<f64>,
+    #[serde(with = "hash32")]
+    problem_hash: [u8; 32],
+    status: crate::EntryStatus,
+    solve: crate::SolveRecord,
+    has_trajectory: bool,
+    offset: u64,
+    len: u64,
+    #[serde(with = "hash32")]
+    checksum: [u8; 32],
+}
+
+impl From<RecordWire> for Record {
+    fn from(w: RecordWire) -> Self {
+        Self {
+            outline: EntryOutline {
+                name: w.name,
+                problem: crate::Problem {
+                    start: w.start,
+                    end: w.end,
+                    tf: w.tf,
+                    cost: w.cost,
+                    intervals: w.intervals,
+                    time_weight: w.time_weight,
+                },
+                problem_hash: w.problem_hash,
+                status: w.status,
+                solve: w.solve,
+                has_trajectory: w.has_trajectory,
+            },
+            offset: w.offset,
+            len: w.len,
+            checksum: w.checksum,
+        }
+    }
+}
+
+impl From<Record> for RecordWire {
+    fn from(r: Record) -> Self {
+        let o = r.outline;
+        Self {
+            name: o.name,
+            start: o.problem.start,
+            end: o.problem.end,
+            tf: o.problem.tf,
+            cost: o.problem.cost,
+            intervals: o.problem.intervals,
+            time_weight: o.problem.time_weight,
+            problem_hash: o.problem_hash,
+            status: o.status,
+            solve: o.solve,
+            has_trajectory: o.has_trajectory,
+            offset: r.offset,
+            len: r.len,
+            checksum: r.checksum,
+        }
+    }
+}
+
+/// Six numbers (a boundary state) as one byte string of their little-endian bit patterns, for
+/// the same reason as [`hash32`]: an index is mostly boundary states and hashes.
+mod f64x6 {
+    use serde::{Deserializer, Serializer, de};
+
+    pub fn serialize<S: Serializer>(v: &[f64; 6], s: S) -> Result<S::Ok, S::Error> {
+        let mut b = [0u8; 48];
+        for (chunk, x) in b.chunks_exact_mut(8).zip(v) {
+            chunk.copy_from_slice(&x.to_le_bytes());
+        }
+        s.serialize_bytes(&b)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 6], D::Error> {
+        struct Bytes48;
+        impl de::Visitor<'_> for Bytes48 {
+            type Value = [f64; 6];
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("48 bytes")
+            }
+            fn visit_bytes<E: de::Error>(self, v: &[u8]) -> Result<[f64; 6], E> {
+                if v.len() != 48 {
+                    return Err(E::invalid_length(v.len(), &self));
+                }
+                Ok(std::array::from_fn(|i| {
+                    f64::from_le_bytes(v[8 * i..8 * i + 8].try_into().expect("8 bytes"))
+                }))
+            }
+        }
+        d.deserialize_bytes(Bytes48)
+    }
+}
+
+/// A 32-byte hash as one byte string (bincode: its length, then the bytes) rather than serde's
+/// default for arrays, a tuple of 32 numbers decoded one by one: with two hashes an entry,
+/// that was most of the time a 1 000-entry index took to decode.
+mod hash32 {
+    use serde::{Deserializer, Serializer, de};
+
+    pub fn serialize<S: Serializer>(h: &[u8; 32], s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_bytes(h)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[u8; 32], D::Error> {
+        struct Bytes32;
+        impl de::Visitor<'_> for Bytes32 {
+            type Value = [u8; 32];
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("32 bytes")
+            }
+            fn visit_bytes<E: de::Error>(self, v: &[u8]) -> Result<[u8; 32], E> {
+                v.try_into().map_err(|_| E::invalid_length(v.len(), &self))
+            }
+        }
+        d.deserialize_bytes(Bytes32)
+    }
+}
+
+/// The index as decoded.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Index {
+    // The robot name comes first, as in version 1's payload, so that the hostile inputs of
+    // the fuzz corpus that claim a huge name still claim it as a bare index.
+    robot_name: String,
+    robot_fingerprint: [u8; 32],
+    entries: Vec<Record>,
+    constants: Option<RobotConstants>,
+}
+
+/// The index as encoded: borrows the library instead of copying it.
+#[derive(Serialize)]
+struct IndexOut<'a> {
+    robot_name: &'a str,
+    robot_fingerprint: &'a [u8; 32],
+    entries: &'a [Record],
+    constants: &'a Option<RobotConstants>,
+}
+
+/// An entry's payload as decoded.
+#[derive(Deserialize)]
+struct Body {
+    trajectory: Option<Trajectory>,
+    intervals: Vec<IntervalSummary>,
+}
+
+/// An entry's payload as encoded.
+#[derive(Serialize)]
+struct BodyOut<'a> {
+    trajectory: &'a Option<Trajectory>,
+    intervals: &'a [IntervalSummary],
+}
+
+/// The fixed header, parsed.
+#[derive(Debug, Clone, Copy)]
+struct Head {
+    fingerprint: [u8; 32],
+    index_len: u64,
+    index_checksum: [u8; 32],
+}
+
+fn encode<T: Serialize>(value: &T) -> Vec<u8> {
+    // Encoding plain data into a Vec cannot fail except on the size limit, which a
+    // library of this scale never reaches; an error here is a bug, not an input fault.
+    bincode::serde::encode_to_vec(value, bincode::config::standard().with_limit::<MAX_PAYLOAD>())
+        .expect("library data encodes")
+}
+
+/// Decodes one section (the index or an entry payload) with bincode's limit at most 8 times
+/// its length (and at least 64 KiB).
 ///
 /// bincode allocates a string's bytes (`vec![0; len]`) before it reads them, checking `len`
 /// only against the limit: with a fixed limit of [`MAX_PAYLOAD`], a 9-byte payload whose
 /// checksum was fixed up made the decoder allocate 1 GiB. Only strings claim against the
 /// limit here (serde's sequences cap their preallocation at 1 MiB themselves), and their
-/// bytes are stored verbatim, so a limit of the payload's length never refuses a genuine
+/// bytes are stored verbatim, so a limit of the section's length never refuses a genuine
 /// library. The limit is a const generic, hence the tiers.
-fn decode_payload(payload: &[u8]) -> Result<(Library, usize), bincode::error::DecodeError> {
+fn decode_section<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, bincode::error::DecodeError> {
     macro_rules! tiers {
         ($($shift:literal),*) => {$(
-            if payload.len() <= 1usize << $shift {
+            if bytes.len() <= 1usize << $shift {
                 let cfg = bincode::config::standard().with_limit::<{ 1usize << $shift }>();
-                return bincode::serde::decode_from_slice(payload, cfg);
+                let (value, used) = bincode::serde::decode_from_slice(bytes, cfg)?;
+                if used != bytes.len() {
+                    return Err(bincode::error::DecodeError::OtherString(format!(
+                        "{} bytes left over after the data",
+                        bytes.len() - used
+                    )));
+                }
+                return Ok(value);
             }
         )*};
     }
     tiers!(16, 19, 22, 25, 28, 30);
-    // from_bytes refuses payloads beyond MAX_PAYLOAD = 2^30 before decoding
+    // the readers refuse sections beyond MAX_PAYLOAD = 2^30 before decoding
     Err(bincode::error::DecodeError::LimitExceeded)
 }
 
-/// Wraps an encoded payload in a header (magic, version, `fingerprint`, length, checksum).
-///
-/// [`to_bytes`] is this over the bincode payload of a library; tests and the fuzz target use
-/// it to build hostile payloads that pass the checksum and so reach the decoder.
-pub fn frame(fingerprint: &[u8; 32], payload: &[u8]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
-    out.extend_from_slice(&MAGIC);
-    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-    out.extend_from_slice(fingerprint);
-    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    out.extend_from_slice(blake3::hash(payload).as_bytes());
-    out.extend_from_slice(payload);
-    out
+/// bincode's message on one line.
+fn one_line(e: impl std::fmt::Display) -> String {
+    e.to_string().replace(['\n', '\r'], " ")
 }
 
-/// Serialises a library to bytes (header + payload).
-pub fn to_bytes(lib: &Library) -> Vec<u8> {
-    // Encoding plain data into a Vec cannot fail except on the size limit, which a
-    // library of this scale never reaches; an error here is a bug, not an input fault.
-    let payload = bincode::serde::encode_to_vec(lib, config()).expect("library payload encodes");
-    frame(&lib.robot_fingerprint, &payload)
+/// An entry name as messages show it: a name comes from the file, so it may hold anything.
+fn shown(name: &str) -> String {
+    name.escape_debug().to_string()
 }
 
-/// Parses bytes read from `path` (used in messages only).
-pub fn from_bytes(bytes: &[u8], path: &str) -> Result<Library, LibraryError> {
+/// Checks the fixed header. `bytes` is the start of the file (all of it when shorter than
+/// the header), `file_len` its full length.
+fn parse_head(bytes: &[u8], file_len: u64, path: &str) -> Result<Head, LibraryError> {
     let p = || path.to_string();
     if bytes.len() < 8 || bytes[..8] != MAGIC {
         // A prefix of the magic is a truncated library, anything else a foreign file.
@@ -173,7 +413,7 @@ pub fn from_bytes(bytes: &[u8], path: &str) -> Result<Library, LibraryError> {
             return Err(LibraryError::Truncated {
                 path: p(),
                 expected: HEADER_LEN as u64,
-                found: bytes.len() as u64,
+                found: file_len,
             });
         }
         return Err(LibraryError::BadMagic { path: p() });
@@ -182,7 +422,7 @@ pub fn from_bytes(bytes: &[u8], path: &str) -> Result<Library, LibraryError> {
         return Err(LibraryError::Truncated {
             path: p(),
             expected: HEADER_LEN as u64,
-            found: bytes.len() as u64,
+            found: file_len,
         });
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
@@ -193,38 +433,220 @@ pub fn from_bytes(bytes: &[u8], path: &str) -> Result<Library, LibraryError> {
             supported: FORMAT_VERSION,
         });
     }
-    let fingerprint: [u8; 32] = bytes[12..44].try_into().expect("32 bytes");
-    let len = u64::from_le_bytes(bytes[44..52].try_into().expect("8 bytes"));
-    let checksum: [u8; 32] = bytes[52..84].try_into().expect("32 bytes");
-    let have = (bytes.len() - HEADER_LEN) as u64;
-    if len > MAX_PAYLOAD as u64 || have < len {
+    if version < FORMAT_VERSION {
+        return Err(LibraryError::OldVersion {
+            path: p(),
+            found: version,
+            supported: FORMAT_VERSION,
+        });
+    }
+    let head = Head {
+        fingerprint: bytes[12..44].try_into().expect("32 bytes"),
+        index_len: u64::from_le_bytes(bytes[44..52].try_into().expect("8 bytes")),
+        index_checksum: bytes[52..84].try_into().expect("32 bytes"),
+    };
+    // before anything is allocated for the index: a length the file cannot hold
+    let have = file_len.saturating_sub(HEADER_LEN as u64);
+    if head.index_len > MAX_PAYLOAD as u64 || have < head.index_len {
         return Err(LibraryError::Truncated {
             path: p(),
-            expected: (HEADER_LEN as u64).saturating_add(len),
-            found: bytes.len() as u64,
+            expected: (HEADER_LEN as u64).saturating_add(head.index_len),
+            found: file_len,
         });
     }
-    if have > len {
-        return Err(LibraryError::Trailing {
-            path: p(),
-            extra: have - len,
-        });
-    }
-    let payload = &bytes[HEADER_LEN..];
-    if blake3::hash(payload).as_bytes() != &checksum {
+    Ok(head)
+}
+
+/// Verifies and decodes the index, and checks that its payloads tile the rest of a file of
+/// `file_len` bytes exactly.
+fn parse_index(head: &Head, bytes: &[u8], file_len: u64, path: &str) -> Result<Index, LibraryError> {
+    let p = || path.to_string();
+    if blake3::hash(bytes).as_bytes() != &head.index_checksum {
         return Err(LibraryError::Checksum { path: p() });
     }
-    let (lib, used) = decode_payload(payload).map_err(|e| LibraryError::Decode {
-        path: p(),
-        message: e.to_string().replace('\n', " "),
-    })?;
-    if used != payload.len() || lib.robot_fingerprint != fingerprint {
-        return Err(LibraryError::Decode {
+    let decode = |message: String| LibraryError::Decode { path: p(), message };
+    let index: Index = decode_section(bytes).map_err(|e| decode(one_line(e)))?;
+    if index.robot_fingerprint != head.fingerprint {
+        return Err(decode("header and index disagree on the robot".into()));
+    }
+    let mut end = 0u64;
+    for (i, r) in index.entries.iter().enumerate() {
+        if r.offset != end || r.len > MAX_PAYLOAD as u64 {
+            return Err(decode(format!(
+                "entry {i} `{}` claims bytes {}+{} of the payloads, expected an offset of {end} and at most {MAX_PAYLOAD} bytes",
+                shown(&r.outline.name),
+                r.offset,
+                r.len
+            )));
+        }
+        end = end
+            .checked_add(r.len)
+            .ok_or_else(|| decode("the entry lengths overflow".into()))?;
+    }
+    let expected = (HEADER_LEN as u64 + head.index_len)
+        .checked_add(end)
+        .ok_or_else(|| decode("the entry lengths overflow".into()))?;
+    if file_len < expected {
+        return Err(LibraryError::Truncated {
             path: p(),
-            message: "header and payload disagree".into(),
+            expected,
+            found: file_len,
         });
     }
-    Ok(lib)
+    if file_len > expected {
+        return Err(LibraryError::Trailing {
+            path: p(),
+            extra: file_len - expected,
+        });
+    }
+    Ok(index)
+}
+
+/// Verifies and decodes entry `i`'s payload `bytes` into the full entry.
+fn decode_entry(path: &str, i: usize, r: &Record, bytes: &[u8]) -> Result<Entry, LibraryError> {
+    let name = || shown(&r.outline.name);
+    if blake3::hash(bytes).as_bytes() != &r.checksum {
+        return Err(LibraryError::EntryChecksum {
+            path: path.to_string(),
+            index: i,
+            name: name(),
+        });
+    }
+    let fail = |message: String| LibraryError::EntryDecode {
+        path: path.to_string(),
+        index: i,
+        name: name(),
+        message,
+    };
+    let body: Body = decode_section(bytes).map_err(|e| fail(one_line(e)))?;
+    if body.trajectory.is_some() != r.outline.has_trajectory {
+        return Err(fail("index and payload disagree on the trajectory".into()));
+    }
+    let o = r.outline.clone();
+    Ok(Entry {
+        name: o.name,
+        problem: o.problem,
+        problem_hash: o.problem_hash,
+        status: o.status,
+        solve: o.solve,
+        trajectory: body.trajectory,
+        intervals: body.intervals,
+    })
+}
+
+/// Wraps an encoded index and the entry payloads after it in a header (magic, version,
+/// `fingerprint`, index length, index checksum).
+///
+/// [`to_bytes`] is this over a library's index and payloads; tests and the fuzz target use
+/// it to build hostile indexes that pass the checksum and so reach the decoder.
+pub fn frame(fingerprint: &[u8; 32], index: &[u8], payloads: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(HEADER_LEN + index.len() + payloads.len());
+    out.extend_from_slice(&MAGIC);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(fingerprint);
+    out.extend_from_slice(&(index.len() as u64).to_le_bytes());
+    out.extend_from_slice(blake3::hash(index).as_bytes());
+    out.extend_from_slice(index);
+    out.extend_from_slice(payloads);
+    out
+}
+
+/// Repairs every checksum and length of `bytes` so that its contents reach the decoders:
+/// the index length (cut to what the file holds) and checksum, and, when the index decodes,
+/// each entry's offset, length (cut to what is left; the last entry takes the rest) and
+/// checksum. Bytes without a header become a bare index.
+///
+/// For the fuzz target and tests: checksums reject almost every mutation before a decoder
+/// sees it.
+pub fn reseal(bytes: &[u8]) -> Vec<u8> {
+    let (fingerprint, index, payloads) = if bytes.len() >= HEADER_LEN && bytes[..8] == MAGIC {
+        let fp: [u8; 32] = bytes[12..44].try_into().expect("32 bytes");
+        let claim = u64::from_le_bytes(bytes[44..52].try_into().expect("8 bytes"));
+        let rest = &bytes[HEADER_LEN..];
+        let len = usize::try_from(claim).unwrap_or(usize::MAX).min(rest.len());
+        (fp, &rest[..len], &rest[len..])
+    } else {
+        ([0; 32], bytes, &[][..])
+    };
+    let Ok(mut idx) = decode_section::<Index>(index) else {
+        return frame(&fingerprint, index, payloads);
+    };
+    let total = payloads.len() as u64;
+    let mut offset = 0u64;
+    let n = idx.entries.len();
+    for (k, r) in idx.entries.iter_mut().enumerate() {
+        let left = total - offset;
+        let len = if k + 1 == n { left } else { r.len.min(left) };
+        r.offset = offset;
+        r.len = len;
+        // offset + len <= total, which is a usize
+        r.checksum = *blake3::hash(&payloads[offset as usize..(offset + len) as usize]).as_bytes();
+        offset += len;
+    }
+    let index = encode(&idx);
+    frame(&fingerprint, &index, payloads)
+}
+
+/// Serialises a library to bytes (header, index, entry payloads).
+pub fn to_bytes(lib: &Library) -> Vec<u8> {
+    let mut payloads = Vec::new();
+    let records: Vec<Record> = lib
+        .entries
+        .iter()
+        .map(|e| {
+            let body = encode(&BodyOut {
+                trajectory: &e.trajectory,
+                intervals: &e.intervals,
+            });
+            let r = Record {
+                outline: EntryOutline::of(e),
+                offset: payloads.len() as u64,
+                len: body.len() as u64,
+                checksum: *blake3::hash(&body).as_bytes(),
+            };
+            payloads.extend_from_slice(&body);
+            r
+        })
+        .collect();
+    let index = encode(&IndexOut {
+        robot_name: &lib.robot_name,
+        robot_fingerprint: &lib.robot_fingerprint,
+        entries: &records,
+        constants: &lib.constants,
+    });
+    frame(&lib.robot_fingerprint, &index, &payloads)
+}
+
+/// Parses a whole library from bytes read from `path` (used in messages only), verifying
+/// and decoding every entry: the first damaged entry fails the whole read.
+pub fn from_bytes(bytes: &[u8], path: &str) -> Result<Library, LibraryError> {
+    let file_len = bytes.len() as u64;
+    let head = parse_head(&bytes[..bytes.len().min(HEADER_LEN)], file_len, path)?;
+    // parse_head checked that the index fits in the file
+    let start = HEADER_LEN + head.index_len as usize;
+    let index = parse_index(&head, &bytes[HEADER_LEN..start], file_len, path)?;
+    let payloads = &bytes[start..];
+    let entries = decode_all(&index, payloads, path)?;
+    Ok(Library {
+        robot_name: index.robot_name,
+        robot_fingerprint: index.robot_fingerprint,
+        entries,
+        constants: index.constants,
+    })
+}
+
+/// Every entry of a verified index from the payload area.
+fn decode_all(index: &Index, payloads: &[u8], path: &str) -> Result<Vec<Entry>, LibraryError> {
+    // parse_index checked that the records tile `payloads` exactly
+    index
+        .entries
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let bytes = &payloads[r.offset as usize..(r.offset + r.len) as usize];
+            decode_entry(path, i, r, bytes)
+        })
+        .collect()
 }
 
 /// The format version in a library file's header, or `None` when `bytes` does not start with
@@ -236,13 +658,167 @@ pub fn file_version(bytes: &[u8]) -> Option<u32> {
     Some(u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes")))
 }
 
-/// Reads a library file.
+/// An open library file whose header and index are read and verified: the entries' outlines
+/// are at hand, and each entry's payload is read, verified and decoded only when asked for.
+///
+/// This is what a one-shot query uses: on a 1 000-entry library it reads about a third of
+/// a megabyte (mostly the workspace constants) and one entry, instead of decoding all of
+/// it. The file stays open, so a library replaced meanwhile (bakes write by rename) does
+/// not mix two versions.
+#[derive(Debug)]
+pub struct LibraryFile {
+    path: String,
+    // a Mutex, not `&mut self`: reading an entry is a seek and a read on one cursor
+    file: Mutex<std::fs::File>,
+    payload_start: u64,
+    index: Index,
+}
+
+impl LibraryFile {
+    /// Opens `path`: reads and verifies the header and the index, and checks the file's
+    /// length against them. No entry payload is read.
+    pub fn open(path: &Path) -> Result<Self, LibraryError> {
+        let shown_path = path.display().to_string();
+        let read_err = |source| LibraryError::Read {
+            path: shown_path.clone(),
+            source,
+        };
+        let mut file = std::fs::File::open(path).map_err(read_err)?;
+        let file_len = file.metadata().map_err(read_err)?.len();
+        let mut head_bytes = Vec::with_capacity(HEADER_LEN);
+        (&mut file)
+            .take(HEADER_LEN as u64)
+            .read_to_end(&mut head_bytes)
+            .map_err(read_err)?;
+        let head = parse_head(&head_bytes, file_len, &shown_path)?;
+        // parse_head checked that the file holds index_len bytes after the header
+        let mut index_bytes = vec![0; head.index_len as usize];
+        file.read_exact(&mut index_bytes).map_err(read_err)?;
+        let index = parse_index(&head, &index_bytes, file_len, &shown_path)?;
+        Ok(Self {
+            path: shown_path,
+            file: Mutex::new(file),
+            payload_start: HEADER_LEN as u64 + head.index_len,
+            index,
+        })
+    }
+
+    /// [`LibraryFile::open`], refusing a library baked for another robot than the one with
+    /// `fingerprint` (named `robot_name` in the message).
+    pub fn open_for_robot(
+        path: &Path,
+        fingerprint: &[u8; 32],
+        robot_name: &str,
+    ) -> Result<Self, LibraryError> {
+        let lib = Self::open(path)?;
+        if &lib.index.robot_fingerprint != fingerprint {
+            return Err(LibraryError::ForeignRobot {
+                path: lib.path,
+                found: lib.index.robot_name,
+                expected: robot_name.to_string(),
+            });
+        }
+        Ok(lib)
+    }
+
+    /// The file, as messages name it.
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+
+    /// Robot name.
+    pub fn robot_name(&self) -> &str {
+        &self.index.robot_name
+    }
+
+    /// [`crate::robot_fingerprint`] of the robot the entries were baked for.
+    pub fn robot_fingerprint(&self) -> &[u8; 32] {
+        &self.index.robot_fingerprint
+    }
+
+    /// The stored workspace constants, if the bake stored them.
+    pub fn constants(&self) -> Option<&RobotConstants> {
+        self.index.constants.as_ref()
+    }
+
+    /// Number of entries.
+    pub fn len(&self) -> usize {
+        self.index.entries.len()
+    }
+
+    /// Whether the library has no entries.
+    pub fn is_empty(&self) -> bool {
+        self.index.entries.is_empty()
+    }
+
+    /// Entry `i`'s outline, from the index.
+    pub fn outline(&self, i: usize) -> Option<&EntryOutline> {
+        self.index.entries.get(i).map(|r| &r.outline)
+    }
+
+    /// Every entry's outline, in library order.
+    pub fn outlines(&self) -> impl ExactSizeIterator<Item = &EntryOutline> {
+        self.index.entries.iter().map(|r| &r.outline)
+    }
+
+    /// Where entry `i`'s payload lies in the file: (first byte, length). For diagnostics, and
+    /// for tests that damage one entry.
+    pub fn payload_range(&self, i: usize) -> Option<(u64, u64)> {
+        let r = self.index.entries.get(i)?;
+        Some((self.payload_start + r.offset, r.len))
+    }
+
+    /// Reads `len` bytes at `offset` of the payload area.
+    fn read_payloads(&self, offset: u64, len: u64) -> Result<Vec<u8>, LibraryError> {
+        let read_err = |source| LibraryError::Read {
+            path: self.path.clone(),
+            source,
+        };
+        // the index tiles the file's payload area, whose length open() checked
+        let mut buf = vec![0; len as usize];
+        let mut f = self.file.lock().unwrap_or_else(|p| p.into_inner());
+        f.seek(SeekFrom::Start(self.payload_start + offset))
+            .map_err(read_err)?;
+        f.read_exact(&mut buf).map_err(read_err)?;
+        Ok(buf)
+    }
+
+    /// Entry `i` in full: its payload read, checked against its checksum and decoded. A
+    /// damaged payload is [`LibraryError::EntryChecksum`], naming the entry.
+    pub fn entry(&self, i: usize) -> Result<Entry, LibraryError> {
+        let r = self.index.entries.get(i).ok_or_else(|| LibraryError::NoEntry {
+            path: self.path.clone(),
+            index: i,
+            count: self.len(),
+        })?;
+        let bytes = self.read_payloads(r.offset, r.len)?;
+        decode_entry(&self.path, i, r, &bytes)
+    }
+
+    /// Every entry, each verified and decoded (one read of the payload area): fails on the
+    /// first damaged entry.
+    pub fn entries(&self) -> Result<Vec<Entry>, LibraryError> {
+        let total = self.index.entries.last().map_or(0, |r| r.offset + r.len);
+        let payloads = self.read_payloads(0, total)?;
+        decode_all(&self.index, &payloads, &self.path)
+    }
+
+    /// The whole library, every entry verified and decoded.
+    pub fn into_library(self) -> Result<Library, LibraryError> {
+        let entries = self.entries()?;
+        Ok(Library {
+            robot_name: self.index.robot_name,
+            robot_fingerprint: self.index.robot_fingerprint,
+            entries,
+            constants: self.index.constants,
+        })
+    }
+}
+
+/// Reads a whole library file, every entry verified and decoded: the first damaged entry
+/// fails the read. (A query that needs one entry opens a [`LibraryFile`] instead.)
 pub fn read(path: &Path) -> Result<Library, LibraryError> {
-    let bytes = std::fs::read(path).map_err(|source| LibraryError::Read {
-        path: path.display().to_string(),
-        source,
-    })?;
-    from_bytes(&bytes, &path.display().to_string())
+    LibraryFile::open(path)?.into_library()
 }
 
 /// Writes a library atomically: to a temporary file in the same folder, flushed to disk,
@@ -275,19 +851,177 @@ pub fn write(path: &Path, lib: &Library) -> Result<(), LibraryError> {
     Ok(())
 }
 
-/// Reads a library and checks that it was baked for the robot with `fingerprint`.
+/// Reads a whole library and checks that it was baked for the robot with `fingerprint`.
 pub fn read_for_robot(
     path: &Path,
     fingerprint: &[u8; 32],
     robot_name: &str,
 ) -> Result<Library, LibraryError> {
-    let lib = read(path)?;
-    if &lib.robot_fingerprint != fingerprint {
-        return Err(LibraryError::ForeignRobot {
-            path: path.display().to_string(),
-            found: lib.robot_name.clone(),
-            expected: robot_name.to_string(),
-        });
+    LibraryFile::open_for_robot(path, fingerprint, robot_name)?.into_library()
+}
+
+/// Indexes that pass their checksum but lie about the payloads: built from the private
+/// types, which is why these tests live here and not in `tests/`.
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{CostKind, EntryStatus, Problem, SolveRecord};
+
+    fn entry(name: &str, nodes: usize) -> Entry {
+        Entry {
+            name: name.into(),
+            problem: Problem {
+                start: [0.0; 6],
+                end: [0.1; 6],
+                tf: 1.0,
+                cost: CostKind::Effort,
+                intervals: nodes.saturating_sub(1),
+                time_weight: None,
+            },
+            problem_hash: [5; 32],
+            status: EntryStatus::Solved,
+            solve: SolveRecord {
+                status: "converged".into(),
+                sqp_iterations: 3,
+                qp_iterations: 30,
+                objective: 1.5,
+                max_defect: 1e-9,
+                kkt_residual: 1e-8,
+            },
+            trajectory: Some(Trajectory {
+                t: vec![0.5; nodes],
+                x: vec![[0.25; 3]; nodes],
+                xd: vec![[0.0; 3]; nodes],
+                xdd: vec![[0.0; 3]; nodes],
+                tau: vec![[1.0; 3]; nodes],
+            }),
+            intervals: Vec::new(),
+        }
     }
-    Ok(lib)
+
+    fn library() -> Library {
+        Library {
+            robot_name: "planar3".into(),
+            robot_fingerprint: [3; 32],
+            entries: vec![entry("a", 3), entry("b", 4), entry("c", 2)],
+            constants: None,
+        }
+    }
+
+    /// `lib`'s file with its index changed by `edit` (and resealed: a valid index checksum).
+    fn tampered(lib: &Library, edit: impl FnOnce(&mut Index)) -> Vec<u8> {
+        let good = to_bytes(lib);
+        let start = HEADER_LEN + u64::from_le_bytes(good[44..52].try_into().unwrap()) as usize;
+        let mut index: Index = decode_section(&good[HEADER_LEN..start]).unwrap();
+        edit(&mut index);
+        frame(&lib.robot_fingerprint, &encode(&index), &good[start..])
+    }
+
+    fn index_error(bytes: &[u8]) -> String {
+        match from_bytes(bytes, "t.lib") {
+            Err(LibraryError::Decode { message, .. }) => message,
+            other => panic!("expected an index decode error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn payloads_that_overlap_leave_gaps_or_lie_about_their_length_are_refused() {
+        let lib = library();
+        let m = index_error(&tampered(&lib, |i| i.entries[1].offset += 1));
+        assert!(m.contains("entry 1 `b` claims bytes"), "{m}");
+        let m = index_error(&tampered(&lib, |i| i.entries[0].offset = 1));
+        assert!(m.contains("entry 0 `a`"), "{m}");
+        // one entry longer and the next shorter: the tiling breaks at the next one
+        let m = index_error(&tampered(&lib, |i| {
+            i.entries[0].len += 1;
+            i.entries[1].len -= 1;
+        }));
+        assert!(m.contains("entry 1"), "{m}");
+        // the last entry claims more than the file holds: truncated, nothing allocated
+        for claim in [1 << 20, 1 << 40, u64::MAX - 64] {
+            let b = tampered(&lib, |i| i.entries[2].len = claim);
+            assert!(
+                matches!(
+                    from_bytes(&b, "t.lib"),
+                    Err(LibraryError::Truncated { .. }) | Err(LibraryError::Decode { .. })
+                ),
+                "claim {claim}"
+            );
+        }
+        // lengths that overflow u64 when added
+        let m = index_error(&tampered(&lib, |i| {
+            i.entries[0].len = MAX_PAYLOAD as u64;
+            i.entries[1].offset = MAX_PAYLOAD as u64;
+            i.entries[1].len = MAX_PAYLOAD as u64;
+            i.entries[2].offset = u64::MAX;
+        }));
+        assert!(m.contains("entry 2"), "{m}");
+        // a shorter last entry: the file has trailing bytes
+        let b = tampered(&lib, |i| i.entries[2].len -= 1);
+        assert!(matches!(
+            from_bytes(&b, "t.lib"),
+            Err(LibraryError::Trailing { extra: 1, .. })
+        ));
+    }
+
+    #[test]
+    fn an_index_that_disagrees_with_the_header_or_its_payload_is_refused() {
+        let lib = library();
+        let m = index_error(&tampered(&lib, |i| i.robot_fingerprint = [4; 32]));
+        assert!(m.contains("header and index disagree"), "{m}");
+        let b = tampered(&lib, |i| i.entries[1].outline.has_trajectory = false);
+        match from_bytes(&b, "t.lib") {
+            Err(LibraryError::EntryDecode {
+                index: 1, message, ..
+            }) => {
+                assert!(message.contains("disagree on the trajectory"), "{message}")
+            }
+            other => panic!("{other:?}"),
+        }
+        // a checksum copied from another entry
+        let b = tampered(&lib, |i| i.entries[2].checksum = i.entries[0].checksum);
+        assert!(matches!(
+            from_bytes(&b, "t.lib"),
+            Err(LibraryError::EntryChecksum { index: 2, .. })
+        ));
+    }
+
+    #[test]
+    fn an_entry_name_with_control_characters_stays_on_one_line() {
+        let mut lib = library();
+        lib.entries[1].name = "b\nc\r".into();
+        lib.entries[2] = entry("c", 0); // a payload of 7 bytes
+        let mut b = to_bytes(&lib);
+        let last = b.len() - 1;
+        b[last - 10] ^= 1; // inside entry 1
+        let e = from_bytes(&b, "t.lib").unwrap_err().to_string();
+        assert!(!e.contains('\n') && !e.contains('\r'), "{e}");
+        assert!(e.contains(r"entry 1 `b\nc\r` is corrupt"), "{e}");
+    }
+
+    #[test]
+    fn reseal_makes_a_mutated_file_reach_the_decoders() {
+        let lib = library();
+        let good = to_bytes(&lib);
+        assert_eq!(reseal(&good), good, "a valid file is its own reseal");
+        // a payload byte changed: the checksum is fixed, the entry decodes to other values
+        let mut b = good.clone();
+        let last = b.len() - 1;
+        b[last - 3] ^= 0x10;
+        assert!(matches!(
+            from_bytes(&b, "t"),
+            Err(LibraryError::EntryChecksum { .. })
+        ));
+        let back = from_bytes(&reseal(&b), "t").unwrap();
+        assert_ne!(back, lib);
+        assert_eq!(back.entries[..2], lib.entries[..2]);
+        // cut and extended files: the last entry takes what is there
+        assert!(from_bytes(&reseal(&good[..good.len() - 5]), "t").is_err());
+        let mut long = good.clone();
+        long.push(0);
+        assert!(matches!(
+            from_bytes(&reseal(&long), "t"),
+            Err(LibraryError::EntryDecode { index: 2, .. })
+        ));
+    }
 }

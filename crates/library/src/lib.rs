@@ -1,12 +1,13 @@
 //! The trajectory library: the entries the offline stage bakes and the online stage deforms.
 //!
-//! [`types`] holds the data; [`format`] is the one file format (header, checksum, bincode),
-//! kept in one module so that a format change stays small.
+//! [`types`] holds the data; [`format`] is the one file format (header, checksummed index,
+//! per-entry checksummed payloads, bincode), kept in one module so that a format change
+//! stays small. [`LibraryFile`] reads one entry without decoding the others.
 
 pub mod format;
 pub mod types;
 
-pub use format::{LibraryError, file_version, read, read_for_robot, write};
+pub use format::{LibraryError, LibraryFile, file_version, read, read_for_robot, write};
 pub use types::*;
 
 use serde::{Deserialize, Serialize};

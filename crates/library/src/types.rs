@@ -122,3 +122,41 @@ pub struct RobotConstants {
     /// Row-wise tables (e.g. local bounds on rows of M^-1 over cells of the (q2, q3) torus).
     pub table: Vec<[f64; 3]>,
 }
+
+/// What a library file's index holds of an entry: all of it but the trajectory and the
+/// interval summaries, so that a query can choose an entry (by name, status and boundary
+/// states) without reading any other entry's trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EntryOutline {
+    /// Name from the batch spec.
+    pub name: String,
+    /// The problem.
+    pub problem: Problem,
+    /// Hash of the problem and robot, for `--resume`.
+    pub problem_hash: [u8; 32],
+    /// Solved or failed.
+    pub status: EntryStatus,
+    /// Solver statistics.
+    pub solve: SolveRecord,
+    /// Whether the entry stores a trajectory.
+    pub has_trajectory: bool,
+}
+
+impl EntryOutline {
+    /// The outline of `entry`.
+    pub fn of(entry: &Entry) -> Self {
+        Self {
+            name: entry.name.clone(),
+            problem: entry.problem.clone(),
+            problem_hash: entry.problem_hash,
+            status: entry.status.clone(),
+            solve: entry.solve.clone(),
+            has_trajectory: entry.trajectory.is_some(),
+        }
+    }
+
+    /// Whether the entry can be deformed: solved, with a trajectory (what selection accepts).
+    pub fn is_solved(&self) -> bool {
+        matches!(self.status, EntryStatus::Solved) && self.has_trajectory
+    }
+}

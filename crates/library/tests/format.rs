@@ -129,15 +129,44 @@ fn every_truncation_is_refused() {
     }
 }
 
+/// Where entry payloads start in `bytes`: after the header and the index.
+fn payload_start(bytes: &[u8]) -> usize {
+    HEADER_LEN + u64::from_le_bytes(bytes[44..52].try_into().unwrap()) as usize
+}
+
 #[test]
-fn any_flipped_payload_byte_fails_the_checksum() {
+fn any_flipped_index_byte_fails_the_index_checksum() {
     let b = format::to_bytes(&sample_library());
-    for i in (HEADER_LEN..b.len()).step_by(7) {
+    for i in HEADER_LEN..payload_start(&b) {
         let mut c = b.clone();
         c[i] ^= 0x40;
         assert!(
             matches!(format::from_bytes(&c, "f"), Err(LibraryError::Checksum { .. })),
             "byte {i}"
+        );
+    }
+}
+
+#[test]
+fn any_flipped_payload_byte_fails_that_entry_s_checksum() {
+    // entry "a" is solved and has a payload; "b" failed and its payload is two bytes
+    let b = format::to_bytes(&sample_library());
+    let start = payload_start(&b);
+    for i in start..b.len() {
+        let mut c = b.clone();
+        c[i] ^= 0x40;
+        let e = format::from_bytes(&c, "f").unwrap_err();
+        let which = if i < b.len() - 2 { 0 } else { 1 };
+        assert!(
+            matches!(&e, LibraryError::EntryChecksum { index, .. } if *index == which),
+            "byte {i}: {e}"
+        );
+        let name = ["a", "b"][which];
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "f: entry {which} `{name}` is corrupt (checksum mismatch); re-bake the library or restore it from a copy"
+            )
         );
     }
 }
@@ -153,13 +182,154 @@ fn trailing_bytes_are_refused() {
 }
 
 #[test]
-fn a_huge_length_field_does_not_allocate() {
+fn a_huge_index_length_field_does_not_allocate() {
+    for claim in [u64::MAX, 1 << 40, format::MAX_PAYLOAD as u64 + 1] {
+        let mut b = format::to_bytes(&sample_library());
+        b[44..52].copy_from_slice(&claim.to_le_bytes());
+        assert!(matches!(
+            format::from_bytes(&b, "f"),
+            Err(LibraryError::Truncated { .. })
+        ));
+        // and through a file, before the index is read
+        let (_d, p) = tmp("x.lib");
+        std::fs::write(&p, &b).unwrap();
+        assert!(matches!(
+            LibraryFile::open(&p),
+            Err(LibraryError::Truncated { .. })
+        ));
+    }
+}
+
+#[test]
+fn a_truncated_index_is_refused_by_both_readers() {
+    let b = format::to_bytes(&sample_library());
+    let (_d, p) = tmp("x.lib");
+    for n in [HEADER_LEN, HEADER_LEN + 1, payload_start(&b) - 1] {
+        std::fs::write(&p, &b[..n]).unwrap();
+        let expected = payload_start(&b) as u64;
+        for e in [
+            format::from_bytes(&b[..n], "f").unwrap_err(),
+            LibraryFile::open(&p).unwrap_err(),
+        ] {
+            assert!(
+                matches!(e, LibraryError::Truncated { expected: x, found, .. } if x == expected && found == n as u64),
+                "cut at {n}: {e}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_version_1_file_is_refused_with_the_fix() {
     let mut b = format::to_bytes(&sample_library());
-    b[44..52].copy_from_slice(&u64::MAX.to_le_bytes());
+    b[8..12].copy_from_slice(&1u32.to_le_bytes());
+    let e = format::from_bytes(&b, "old.lib").unwrap_err();
+    assert!(matches!(e, LibraryError::OldVersion { found: 1, .. }), "{e}");
+    assert_eq!(
+        e.to_string(),
+        "old.lib: library format version 1 is no longer read (this build reads version 2); re-bake it with `ocp-bake`"
+    );
+    let (_d, p) = tmp("old.lib");
+    std::fs::write(&p, &b).unwrap();
     assert!(matches!(
-        format::from_bytes(&b, "f"),
+        LibraryFile::open(&p),
+        Err(LibraryError::OldVersion { found: 1, .. })
+    ));
+}
+
+#[test]
+fn an_open_file_reads_each_entry_on_its_own() {
+    let lib = sample_library();
+    let (_d, p) = tmp("x.lib");
+    write(&p, &lib).unwrap();
+    let f = LibraryFile::open(&p).unwrap();
+    assert_eq!(f.len(), 2);
+    assert_eq!(f.robot_name(), lib.robot_name);
+    assert_eq!(f.robot_fingerprint(), &lib.robot_fingerprint);
+    assert_eq!(f.constants(), lib.constants.as_ref());
+    let outlines: Vec<EntryOutline> = f.outlines().cloned().collect();
+    let expected: Vec<EntryOutline> = lib.entries.iter().map(EntryOutline::of).collect();
+    assert_eq!(outlines, expected);
+    assert!(f.outline(0).unwrap().is_solved() && !f.outline(1).unwrap().is_solved());
+    // in any order, more than once
+    for i in [1, 0, 1] {
+        assert_eq!(f.entry(i).unwrap(), lib.entries[i]);
+    }
+    assert!(matches!(
+        f.entry(2),
+        Err(LibraryError::NoEntry {
+            index: 2,
+            count: 2,
+            ..
+        })
+    ));
+    assert_eq!(f.entries().unwrap(), lib.entries);
+    assert_eq!(f.into_library().unwrap(), lib);
+}
+
+#[test]
+fn a_corrupt_entry_is_found_only_when_that_entry_is_read() {
+    let lib = sample_library();
+    let (_d, p) = tmp("x.lib");
+    write(&p, &lib).unwrap();
+    let mut b = std::fs::read(&p).unwrap();
+    // a byte inside entry 0's trajectory
+    let (first, len) = LibraryFile::open(&p).unwrap().payload_range(0).unwrap();
+    assert_eq!(first as usize, payload_start(&b));
+    assert!(len > 10);
+    let i = payload_start(&b) + 10;
+    b[i] ^= 0x01;
+    std::fs::write(&p, &b).unwrap();
+    // the header and index are fine, and so is entry 1
+    let f = LibraryFile::open(&p).unwrap();
+    assert_eq!(f.entry(1).unwrap(), lib.entries[1]);
+    let e = f.entry(0).unwrap_err();
+    assert!(matches!(e, LibraryError::EntryChecksum { index: 0, .. }), "{e}");
+    assert!(e.to_string().contains("entry 0 `a` is corrupt"), "{e}");
+    // every full read reports it
+    assert!(matches!(
+        f.entries(),
+        Err(LibraryError::EntryChecksum { index: 0, .. })
+    ));
+    assert!(matches!(
+        read(&p),
+        Err(LibraryError::EntryChecksum { index: 0, .. })
+    ));
+    assert!(matches!(
+        read_for_robot(&p, &lib.robot_fingerprint, "planar3"),
+        Err(LibraryError::EntryChecksum { index: 0, .. })
+    ));
+}
+
+#[test]
+fn an_open_file_refuses_another_robot_from_the_index() {
+    let lib = sample_library();
+    let (_d, p) = tmp("x.lib");
+    write(&p, &lib).unwrap();
+    let e = LibraryFile::open_for_robot(&p, &[9; 32], "other").unwrap_err();
+    assert!(matches!(e, LibraryError::ForeignRobot { .. }), "{e}");
+    assert!(LibraryFile::open_for_robot(&p, &lib.robot_fingerprint, "planar3").is_ok());
+}
+
+#[test]
+fn an_open_file_reports_trailing_bytes_and_a_missing_tail() {
+    let b = format::to_bytes(&sample_library());
+    let (_d, p) = tmp("x.lib");
+    let mut long = b.clone();
+    long.extend_from_slice(b"xyz");
+    std::fs::write(&p, &long).unwrap();
+    assert!(matches!(
+        LibraryFile::open(&p),
+        Err(LibraryError::Trailing { extra: 3, .. })
+    ));
+    std::fs::write(&p, &b[..b.len() - 1]).unwrap();
+    assert!(matches!(
+        LibraryFile::open(&p),
         Err(LibraryError::Truncated { .. })
     ));
+    // a folder is not readable as a library
+    let e = LibraryFile::open(p.parent().unwrap()).unwrap_err();
+    assert!(matches!(e, LibraryError::Read { .. }), "{e}");
 }
 
 #[test]

@@ -1,11 +1,11 @@
 //! The loader against hostile input: the fuzz corpus (fuzz/corpus/library_load) replayed, and
-//! payloads built by hand behind a valid checksum (which otherwise rejects them before the
-//! decoder sees them), with every allocation of the decoder measured.
+//! indexes and entry payloads built by hand behind valid checksums (which otherwise reject
+//! them before a decoder sees them), with every allocation of the loader measured.
 //!
 //! No input may panic, and none may make the loader allocate more than a small multiple of
 //! its own size: bincode reads length fields from the input, and a string's bytes are
 //! allocated before they are read.
-use library::format::{self, HEADER_LEN, MAGIC, frame, from_bytes, to_bytes};
+use library::format::{self, HEADER_LEN, frame, from_bytes, reseal, to_bytes};
 use library::*;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -86,14 +86,11 @@ fn corpus() -> Vec<(String, Vec<u8>)> {
     v
 }
 
-/// What the fuzz target does with one input: load it as it is and with its header repaired
-/// (or as a bare payload); a library that loads must encode and load again to the same bytes.
+/// What the fuzz target does with one input: load it as it is and with its checksums and
+/// lengths repaired ([`reseal`]; an input without a header becomes a bare index); a library
+/// that loads must encode and load again to the same bytes.
 fn fuzz_one(name: &str, data: &[u8]) {
-    let sealed = if data.len() >= HEADER_LEN && data[..8] == MAGIC {
-        frame(data[12..44].try_into().unwrap(), &data[HEADER_LEN..])
-    } else {
-        frame(&[0; 32], data)
-    };
+    let sealed = reseal(data);
     for bytes in [data, &sealed[..]] {
         let (r, largest) = load(bytes);
         assert!(
@@ -120,9 +117,35 @@ fn the_corpus_loads_without_panic_or_large_allocations() {
     }
     // the seeds include genuine libraries, so the decoder is exercised to the end
     assert!(loaded >= 2, "only {loaded} corpus files are valid libraries");
+    // and a version-1 library, refused by its version
+    let v1 = &files
+        .iter()
+        .find(|(n, _)| n == "v1-baked-solved-and-failed")
+        .unwrap()
+        .1;
+    assert!(matches!(
+        from_bytes(v1, "v1"),
+        Err(LibraryError::OldVersion { found: 1, .. })
+    ));
 }
 
-/// A valid payload prefix: robot name and fingerprint.
+#[test]
+fn the_regression_input_still_claims_a_huge_string_and_allocates_little() {
+    // The fuzzer's input that made bincode allocate 779 MB for a robot name under a fixed
+    // 1 GiB limit: a bare payload whose first field, the robot name (first in the index as it
+    // was in the version-1 payload), claims 779 636 996 bytes.
+    let data = &corpus()
+        .into_iter()
+        .find(|(n, _)| n == "regression-oom-string-limit")
+        .unwrap()
+        .1;
+    assert_eq!(&data[..5], &[0xfd, 0x04, 0x51, 0x78, 0x2e]);
+    let (r, largest) = load(&reseal(data));
+    assert!(matches!(r, Err(LibraryError::Decode { .. })), "{r:?}");
+    assert!(largest <= allowance(data.len() + HEADER_LEN), "{largest}");
+}
+
+/// A valid index prefix: robot name and fingerprint.
 fn prefix(fp: &[u8; 32]) -> Vec<u8> {
     [varint(7), b"planar3".to_vec(), fp.to_vec()].concat()
 }
@@ -130,8 +153,9 @@ fn prefix(fp: &[u8; 32]) -> Vec<u8> {
 #[test]
 fn hostile_length_fields_behind_a_valid_checksum_allocate_nothing_large() {
     let fp = [3u8; 32];
-    let mut cases: Vec<(&str, Vec<u8>)> = vec![
-        // a robot name of 1 GiB - 64 bytes: allocated in full before the fix
+    // claims in the index, first of all its strings and vectors
+    let mut index_cases: Vec<(&str, Vec<u8>)> = vec![
+        // a robot name of 1 GiB - 64 bytes: allocated in full before the tiered limit
         ("name of 1 GiB", varint((1 << 30) - 64)),
         ("name of 2^60 bytes", varint(1 << 60)),
         ("name of u64::MAX bytes", varint(u64::MAX)),
@@ -141,9 +165,23 @@ fn hostile_length_fields_behind_a_valid_checksum_allocate_nothing_large() {
             [prefix(&fp), varint(u32::MAX as u64)].concat(),
         ),
     ];
-    // one entry whose name claims 2^29 bytes, and one whose trajectory claims 2^60 nodes
+    // one entry record whose name claims 2^29 bytes
     let entry_name = [prefix(&fp), varint(1), varint(1 << 29)].concat();
-    cases.push(("entry name of 512 MiB", entry_name));
+    index_cases.push(("entry name of 512 MiB", entry_name));
+    for (what, index) in index_cases {
+        let bytes = frame(&fp, &index, &[]);
+        let (r, largest) = load(&bytes);
+        let e = r.expect_err(what);
+        assert!(matches!(e, LibraryError::Decode { .. }), "{what}: {e}");
+        assert!(e.to_string().starts_with("hostile.lib: "), "{e}");
+        assert!(
+            largest <= allowance(bytes.len()),
+            "{what}: {largest} bytes allocated for {} input bytes",
+            bytes.len()
+        );
+    }
+
+    // claims in an entry payload: a one-entry library with an empty trajectory
     let lib = Library {
         robot_name: "planar3".into(),
         robot_fingerprint: fp,
@@ -180,21 +218,29 @@ fn hostile_length_fields_behind_a_valid_checksum_allocate_nothing_large() {
     };
     let good = to_bytes(&lib);
     assert!(from_bytes(&good, "good").is_ok());
-    // The payload ends with the trajectory's Some tag (1), its five empty vectors, the empty
-    // summaries and the absent constants (0 each); make the first vector, t, claim 2^60 nodes.
-    let payload = &good[HEADER_LEN..];
-    let tail = [1u8, 0, 0, 0, 0, 0, 0, 0];
-    assert!(payload.ends_with(&tail[..]), "layout assumption");
-    let cut = payload.len() - tail.len() + 1;
-    let huge_t = [&payload[..cut], &varint(1 << 60)[..], &[0u8; 16][..]].concat();
-    cases.push(("trajectory of 2^60 nodes", huge_t));
-
-    for (what, payload) in cases {
-        let bytes = frame(&fp, &payload);
+    // The payload is the trajectory's Some tag (1), its five empty vectors and the empty
+    // summaries (0 each), the last bytes of the file; make one vector claim a huge length
+    // (reseal fixes the entry's length and checksum in the index).
+    let tail = [1u8, 0, 0, 0, 0, 0, 0];
+    assert!(good.ends_with(&tail[..]), "layout assumption");
+    let body = good.len() - tail.len();
+    for (what, at, claim) in [
+        ("trajectory of 2^60 nodes", 1, 1u64 << 60),
+        ("trajectory of u64::MAX nodes", 1, u64::MAX),
+        ("2^40 positions", 2, 1 << 40),
+        ("2^60 interval summaries", 6, 1 << 60),
+    ] {
+        let mut b = good[..body + at].to_vec();
+        b.extend_from_slice(&varint(claim));
+        b.extend_from_slice(&tail[at + 1..]);
+        b.extend_from_slice(&[0u8; 16]);
+        let bytes = reseal(&b);
         let (r, largest) = load(&bytes);
         let e = r.expect_err(what);
-        assert!(matches!(e, LibraryError::Decode { .. }), "{what}: {e}");
-        assert!(e.to_string().starts_with("hostile.lib: "), "{e}");
+        assert!(
+            matches!(e, LibraryError::EntryDecode { index: 0, .. }),
+            "{what}: {e}"
+        );
         assert!(
             largest <= allowance(bytes.len()),
             "{what}: {largest} bytes allocated for {} input bytes",
@@ -204,26 +250,25 @@ fn hostile_length_fields_behind_a_valid_checksum_allocate_nothing_large() {
 }
 
 #[test]
-fn every_byte_of_a_valid_payload_mutated_with_the_checksum_fixed_is_handled() {
-    // A coverage-less stand-in for the fuzzer that runs in CI: every payload byte of a small
-    // genuine library set to a few values that matter to bincode (varint markers, enum tags,
-    // zero and all-ones), the checksum fixed up each time.
+fn every_byte_of_a_valid_file_mutated_with_the_checksums_fixed_is_handled() {
+    // A coverage-less stand-in for the fuzzer that runs in CI: every byte after the header of
+    // a small genuine library (index and entry payloads) set to a few values that matter to
+    // bincode (varint markers, enum tags, zero and all-ones), the checksums and lengths
+    // fixed up each time.
     let data = &corpus()
         .into_iter()
         .find(|(n, _)| n == "baked-solved-and-failed")
         .expect("seed in the corpus")
         .1;
-    let fp: [u8; 32] = data[12..44].try_into().unwrap();
-    let payload = &data[HEADER_LEN..];
     let mut outcomes = [0usize; 2];
-    for i in 0..payload.len() {
+    for i in HEADER_LEN..data.len() {
         for v in [0u8, 1, 2, 0x7f, 0xfb, 0xfc, 0xfd, 0xff] {
-            let mut p = payload.to_vec();
-            if p[i] == v {
+            if data[i] == v {
                 continue;
             }
+            let mut p = data.to_vec();
             p[i] = v;
-            let bytes = frame(&fp, &p);
+            let bytes = reseal(&p);
             let (r, largest) = load(&bytes);
             assert!(largest <= allowance(bytes.len()), "byte {i} = {v}: {largest}");
             outcomes[usize::from(r.is_ok())] += 1;

@@ -34,9 +34,12 @@ pub fn run(args: &DeformArgs) -> Result<i32, CliError> {
     let mut fallback = None;
     let mut cfg = cfg;
     if !q.report.feasible && !cfg.fallbacks.steps.is_empty() {
+        // The fallbacks rank and deform other entries: only now is the whole library read
+        // (every entry verified, so a damaged one stops them with its name).
+        let entries = q.library.entries().map_err(|e| CliError::input(e.to_string()))?;
         let outcome = deform::fallback::run_fallbacks(
             &q.arm,
-            &q.entries,
+            &entries,
             q.header.entry.index,
             &cfg.goal(),
             &cfg.settings,

@@ -4,7 +4,7 @@
 use super::config::{DeformConfig, EntryChoice};
 use crate::common::{CliError, load_robot};
 use deform::{BoundKind, Boundary, DeformError, EntryMetric, Report, StoredTrajectory};
-use library::{BoundaryState, EntryStatus, Library, Problem, robot_fingerprint};
+use library::{BoundaryState, Entry, EntryOutline, EntryStatus, LibraryFile, Problem, robot_fingerprint};
 use robot::{IkError, Planar3};
 use serde::Serialize;
 
@@ -134,8 +134,9 @@ pub struct Query {
     pub report: Report,
     /// Header facts.
     pub header: Header,
-    /// The library's entries (the fallbacks deform others).
-    pub entries: Vec<library::Entry>,
+    /// The library, open: its index read, its entries read when used (the fallbacks read
+    /// them all).
+    pub library: LibraryFile,
 }
 
 /// The flag a boundary refers to.
@@ -197,62 +198,95 @@ pub fn deform_error(e: DeformError, entry: &str) -> CliError {
     }
 }
 
-/// The library, refusing one of another robot and one with nothing to deform.
-pub fn load_library(cfg: &DeformConfig, arm: &Planar3) -> Result<Library, CliError> {
-    let lib = library::read_for_robot(&cfg.library, &robot_fingerprint(arm), &arm.name)
+/// The library's header and index (no entry payload is read), refusing one of another robot
+/// and one with nothing to deform.
+pub fn load_library(cfg: &DeformConfig, arm: &Planar3) -> Result<LibraryFile, CliError> {
+    let lib = LibraryFile::open_for_robot(&cfg.library, &robot_fingerprint(arm), &arm.name)
         .map_err(|e| CliError::input(e.to_string()))?;
     let path = cfg.library.display();
-    if lib.entries.is_empty() {
+    if lib.is_empty() {
         return Err(CliError::input(format!(
             "{path}: the library has no entries; bake one with `ocp-bake --config configs/library.toml --out {path}`"
         )));
     }
-    if !lib.entries.iter().any(is_solved) {
+    if !lib.outlines().any(EntryOutline::is_solved) {
         return Err(CliError::input(format!(
             "{path}: none of the library's {} entries is solved (see `ocp-bake info {path}`); re-bake it, \
              e.g. with a larger [solver] max_iter",
-            lib.entries.len()
+            lib.len()
         )));
     }
     // Constants baked into the library spare a one-shot query the workspace analysis; a
     // library without them (or from another analysis version) has them computed.
-    if let Some(c) = &lib.constants {
+    if let Some(c) = lib.constants() {
         deform::WorkspaceConstants::install(arm, c);
     }
     Ok(lib)
 }
 
-/// Whether an entry can be deformed.
-fn is_solved(e: &library::Entry) -> bool {
-    matches!(e.status, EntryStatus::Solved) && e.trajectory.is_some()
+/// A stand-in entry for selection: the outline's problem and status, and an empty trajectory
+/// where the entry stores one. [`deform::nearest_entry`] reads only these, so it chooses
+/// from the index exactly as it would from the decoded entries, without reading them; the
+/// stand-ins are dropped once it has chosen, never deformed. (Names and messages stay
+/// empty: selection does not read them, and so no string is copied.)
+fn selection_stand_in(o: &EntryOutline) -> Entry {
+    let empty = library::Trajectory {
+        t: Vec::new(),
+        x: Vec::new(),
+        xd: Vec::new(),
+        xdd: Vec::new(),
+        tau: Vec::new(),
+    };
+    Entry {
+        name: String::new(),
+        problem: o.problem.clone(),
+        problem_hash: o.problem_hash,
+        status: match o.status {
+            EntryStatus::Solved => EntryStatus::Solved,
+            EntryStatus::Failed { .. } => EntryStatus::Failed {
+                reason: String::new(),
+            },
+        },
+        solve: library::SolveRecord {
+            status: String::new(),
+            sqp_iterations: o.solve.sqp_iterations,
+            qp_iterations: o.solve.qp_iterations,
+            objective: o.solve.objective,
+            max_defect: o.solve.max_defect,
+            kkt_residual: o.solve.kkt_residual,
+        },
+        trajectory: o.has_trajectory.then_some(empty),
+        intervals: Vec::new(),
+    }
 }
 
 /// The entry to deform: by --entry (name first, then index), else the nearest solved one.
-fn select(cfg: &DeformConfig, lib: &Library) -> Result<(usize, &'static str), CliError> {
+fn select(cfg: &DeformConfig, lib: &LibraryFile) -> Result<(usize, &'static str), CliError> {
     let path = cfg.library.display();
+    let n = lib.len();
     let idx = match &cfg.entry {
         EntryChoice::Nearest => {
-            let i = deform::nearest_entry(&lib.entries, &cfg.goal, cfg.start.as_ref()).ok_or_else(|| {
+            let stand_ins: Vec<Entry> = lib.outlines().map(selection_stand_in).collect();
+            let i = deform::nearest_entry(&stand_ins, &cfg.goal, cfg.start.as_ref()).ok_or_else(|| {
                 CliError::input(format!("{path}: no solved entry to deform; re-bake the library"))
             })?;
             return Ok((i, "nearest"));
         }
-        EntryChoice::Index(i) if *i < lib.entries.len() => *i,
+        EntryChoice::Index(i) if *i < n => *i,
         EntryChoice::Index(i) => {
             return Err(CliError::internal(format!(
                 "entry index {i} is outside the library"
             )));
         }
-        EntryChoice::Named(name) => match lib.entries.iter().position(|e| &e.name == name) {
+        EntryChoice::Named(name) => match lib.outlines().position(|e| &e.name == name) {
             Some(i) => i,
             None => match name.parse::<usize>() {
-                Ok(i) if i < lib.entries.len() => i,
+                Ok(i) if i < n => i,
                 Ok(i) => {
                     return Err(CliError::input(format!(
-                        "--entry {i}: the library has {} entries (indices 0..={}); pick an index or a name from \
+                        "--entry {i}: the library has {n} entries (indices 0..={}); pick an index or a name from \
                          `ocp-bake info {path}`",
-                        lib.entries.len(),
-                        lib.entries.len() - 1
+                        n - 1
                     )));
                 }
                 Err(_) => {
@@ -263,7 +297,7 @@ fn select(cfg: &DeformConfig, lib: &Library) -> Result<(usize, &'static str), Cl
             },
         },
     };
-    let e = &lib.entries[idx];
+    let e = lib.outline(idx).expect("idx < lib.len()");
     if let EntryStatus::Failed { reason } = &e.status {
         return Err(CliError::input(format!(
             "--entry {}: entry `{}` failed to solve ({reason}); pick a solved entry from `ocp-bake info {path}`",
@@ -291,7 +325,8 @@ pub fn run_query(cfg: &DeformConfig) -> Result<Query, CliError> {
     }
     let lib = load_library(cfg, &arm)?;
     let (index, selected_by) = select(cfg, &lib)?;
-    let entry = &lib.entries[index];
+    // the one entry read from the file; a damaged payload is found here, by its checksum
+    let entry = &lib.entry(index).map_err(|e| CliError::input(e.to_string()))?;
     let stored = StoredTrajectory::from_entry(entry).map_err(|e| deform_error(e, &entry.name))?;
     let checker =
         deform::Checker::new(&arm, cfg.settings.clone()).map_err(|e| deform_error(e, &entry.name))?;
@@ -325,8 +360,8 @@ pub fn run_query(cfg: &DeformConfig) -> Result<Query, CliError> {
         },
         library: LibraryInfo {
             file: cfg.library.display().to_string(),
-            entries: lib.entries.len(),
-            solved: lib.entries.iter().filter(|e| is_solved(e)).count(),
+            entries: lib.len(),
+            solved: lib.outlines().filter(|e| e.is_solved()).count(),
         },
         entry: EntryInfo {
             index,
@@ -370,7 +405,7 @@ pub fn run_query(cfg: &DeformConfig) -> Result<Query, CliError> {
         checker,
         report,
         header,
-        entries: lib.entries,
+        library: lib,
     })
 }
 
