@@ -451,6 +451,51 @@ impl Acc {
     }
 }
 
+/// The interval IK of a node's task box and what follows from it (see
+/// [`Checker::motion_node`]).
+// kept inline: boxing the large variant would allocate once per node on the hot path
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, Copy)]
+enum NodeIk {
+    /// IK failed above the kinematic depth: bisect.
+    Split,
+    /// IK failed at the kinematic depth; `certain` when the midpoint is outside.
+    Failed { certain: bool },
+    /// The closed form's q box, trigonometric enclosures, task rates and joint rates.
+    Closed {
+        q: [Interval; 3],
+        trig: Trig<Interval>,
+        xd: [Interval; 3],
+        xdd: [Interval; 3],
+        qd: [Interval; 3],
+        qdd: [Interval; 3],
+    },
+    /// robot's q box and the task rates (the joint rates follow with the gains' boxes).
+    Robot {
+        q: [Interval; 3],
+        xd: [Interval; 3],
+        xdd: [Interval; 3],
+    },
+}
+
+/// The gain-independent part of one node of an interval's bisection tree.
+#[derive(Debug, Clone, Copy)]
+struct MotionNode {
+    ik: NodeIk,
+    /// The nominal torque at its midpoint, once the split test needed it.
+    nominal: Option<[f64; 3]>,
+}
+
+/// The motion-only quantities of every node a check visited, keyed by the node's time
+/// interval, for checks of the same deformed motion with the same settings except the gains
+/// (the gain search (37) of [`crate::tune_gains`]): those checks then skip the IK, J^-1
+/// and the nominal torques, and give exactly the uncached reports.
+#[derive(Debug, Default)]
+pub(crate) struct NodeCache {
+    map: std::collections::HashMap<(u64, u64), usize>,
+    nodes: Vec<MotionNode>,
+}
+
 /// Componentwise max.
 #[inline]
 fn vmax(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -593,6 +638,17 @@ impl Checker {
 
     /// The bounds and the verdict for an already deformed trajectory.
     pub fn check_deformed(&self, d: &Deformed<'_>, report: &mut Report) {
+        self.check_deformed_cached(d, report, None);
+    }
+
+    /// [`Checker::check_deformed`] with a [`NodeCache`] of an earlier check of the same
+    /// motion `d` with the same settings but for the gains (the caller guarantees it).
+    pub(crate) fn check_deformed_cached(
+        &self,
+        d: &Deformed<'_>,
+        report: &mut Report,
+        mut cache: Option<&mut NodeCache>,
+    ) {
         report.intervals.clear();
         report.motion_time = d.t_h;
         report.segments = self.settings.segments;
@@ -602,7 +658,7 @@ impl Checker {
         let rp = d.r_powers::<Ball>();
         let mut w_running = [0.0f64; 3];
         for g in SuperimposedGrid::new(d, self.settings.segments) {
-            let ir = self.interval(d, &g, &rp, &mut w_running);
+            let ir = self.interval(d, &g, &rp, &mut w_running, cache.as_deref_mut());
             report.evaluations += ir.evaluations;
             report.intervals.push(ir);
         }
@@ -616,6 +672,7 @@ impl Checker {
         g: &GridInterval,
         rp: &[Ball; 4],
         w_running: &mut [f64; 3],
+        cache: Option<&mut NodeCache>,
     ) -> IntervalReport {
         let len: Ball = diff(g.t0, g.t1);
         let (xs, dl) = d.parts_about(g.piece, g.t0, rp);
@@ -652,6 +709,7 @@ impl Checker {
             Some((xd_range, xdd_range)),
             w_running,
             &mut acc,
+            cache,
         );
         let tau_max = limits(&self.arm);
         let kinematic_ok = acc.kin_fail.is_none();
@@ -687,7 +745,9 @@ impl Checker {
 
     /// The sound bound on the sub-interval of length `len` whose Taylor cubics (about its
     /// start) are `x`; bisects for the kinematic proof and for tightness; leaves are visited
-    /// in time order, so `w_running` is the running max of the local |w| bound.
+    /// in time order, so `w_running` is the running max of the local |w| bound. With a
+    /// `cache`, what does not depend on the gains (IK, J^-1, the rates, the nominal torque) is
+    /// taken from it or stored in it (see [`NodeCache`]).
     #[allow(clippy::too_many_arguments)]
     fn sound(
         &self,
@@ -699,40 +759,47 @@ impl Checker {
         ranges: Option<([Interval; 3], [Interval; 3])>,
         w_running: &mut [f64; 3],
         acc: &mut Acc,
+        mut cache: Option<&mut NodeCache>,
     ) {
         let s = &self.settings;
-        let split = |me: &Self, w: &mut [f64; 3], acc: &mut Acc| {
+        let split = |me: &Self, w: &mut [f64; 3], acc: &mut Acc, mut cache: Option<&mut NodeCache>| {
             let half = len * 0.5;
             let tm = 0.5 * (ta + tb);
-            me.sound(x, half, ta, tm, depth + 1, None, w, acc);
+            me.sound(x, half, ta, tm, depth + 1, None, w, acc, cache.as_deref_mut());
             let x2: [CubicB; 3] = std::array::from_fn(|c| x[c].shifted(half));
-            me.sound(&x2, half, tm, tb, depth + 1, None, w, acc);
+            me.sound(&x2, half, tm, tb, depth + 1, None, w, acc, cache);
         };
-        let xbox: [Interval; 3] = std::array::from_fn(|c| x[c].bernstein_hull(len));
-        let ik = match s.evaluator {
-            Evaluator::Closed => self
-                .closed
-                .ik_trig(&xbox, self.arm.q2_min, self.arm.q2_max)
-                .map(|(q, tr)| (q, Some(tr))),
-            Evaluator::Robot => task_box_ik(&self.arm, &xbox, true).map(|q| (q, None)),
+        let key = (ta.to_bits(), tb.to_bits());
+        let cached = match (&cache, s.evaluator) {
+            (Some(c), Evaluator::Closed) => c.map.get(&key).copied(),
+            _ => None,
         };
-        let (q, trig) = match ik {
-            Ok(v) => v,
-            Err(_) if depth < s.kinematic_depth => return split(self, w_running, acc),
-            Err(_) => {
-                let mid = len.centre() * 0.5;
-                let xm: [f64; 3] = std::array::from_fn(|c| x[c].eval_centre(mid)[0]);
-                let certain = self.arm.inverse_kinematics(&xm).is_err();
+        let node = match cached {
+            Some(i) => cache.as_ref().expect("a hit comes from the cache").nodes[i],
+            None => {
+                let n = self.motion_node(x, len, depth, ranges);
+                if let (Some(c), Evaluator::Closed) = (cache.as_deref_mut(), s.evaluator) {
+                    c.map.insert(key, c.nodes.len());
+                    c.nodes.push(n);
+                }
+                n
+            }
+        };
+        let (q, trig, xd, xdd, jq) = match node.ik {
+            NodeIk::Split => return split(self, w_running, acc, cache),
+            NodeIk::Failed { certain } => {
                 acc.kin_fail = Some(acc.kin_fail.unwrap_or(false) || certain);
                 return;
             }
-        };
-        let (xd, xdd) = match ranges {
-            Some(r) => r,
-            None => (
-                std::array::from_fn(|c| x[c].velocity_range(len)),
-                std::array::from_fn(|c| x[c].acceleration_range(len)),
-            ),
+            NodeIk::Closed {
+                q,
+                trig,
+                xd,
+                xdd,
+                qd,
+                qdd,
+            } => (q, Some(trig), xd, xdd, Some((qd, qdd))),
+            NodeIk::Robot { q, xd, xdd } => (q, None, xd, xdd, None),
         };
         let (e0, _, _) = self.e_global;
         let (w_here, w) = if s.local_constants {
@@ -745,21 +812,19 @@ impl Checker {
             (self.w_global, self.w_global)
         };
         let (eb, edb, ub) = tracking_bounds(&self.error_gains, &w);
-        let (qd, qdd, tau) = match trig {
-            Some(tr) => {
-                let cf = &self.closed;
-                let ji = cf.inverse_jacobian_factors(&tr);
-                let qd = ji.apply(&xd);
-                // absolute rates: theta3' = phi' exactly
-                let om = [qd[0], qd[0] + qd[1], xd[2]];
-                let jd = cf.jdot_qdot(&tr, &om);
-                let qdd = ji.apply(&std::array::from_fn(|i| xdd[i] - jd[i]));
+        let (qd, qdd, tau) = match (trig, jq) {
+            (Some(tr), Some((qd, qdd))) => {
                 let (da, dr) = angle_spread(&eb);
                 let qda: [Interval; 3] = std::array::from_fn(|i| qd[i] + sym(edb[i]));
                 let qdda: [Interval; 3] = std::array::from_fn(|i| qdd[i] + sym(ub[i]));
-                (qd, qdd, cf.inverse_dynamics(&tr.widened(&da, &dr), &qda, &qdda))
+                (
+                    qd,
+                    qdd,
+                    self.closed
+                        .inverse_dynamics_box(&tr.widened(&da, &dr), &qda, &qdda),
+                )
             }
-            None => {
+            _ => {
                 let jac = self.arm.jacobian(&q);
                 let qd = solve3(&jac, &xd);
                 let qdd = self.arm.inverse_acceleration(&q, &qd, &xdd);
@@ -778,10 +843,22 @@ impl Checker {
             let tol = |i: usize| s.split_tolerance * tau_max[i];
             let wide = (0..3).any(|i| !tau[i].is_bounded() || tau[i].width() > tol(i));
             if wide {
-                let p = self.nominal_torque(x, len.centre() * 0.5);
+                let p = match (cached, cache.as_deref_mut()) {
+                    (Some(i), Some(c)) => *c.nodes[i]
+                        .nominal
+                        .get_or_insert_with(|| self.nominal_torque(x, len.centre() * 0.5)),
+                    (None, Some(c)) if s.evaluator == Evaluator::Closed => {
+                        let p = self.nominal_torque(x, len.centre() * 0.5);
+                        if let Some(n) = c.nodes.last_mut() {
+                            n.nominal = Some(p);
+                        }
+                        p
+                    }
+                    _ => self.nominal_torque(x, len.centre() * 0.5),
+                };
                 let loose = (0..3).any(|i| !tau[i].is_bounded() || !(tau[i].mag() - p[i].abs() <= tol(i)));
                 if loose {
-                    return split(self, w_running, acc);
+                    return split(self, w_running, acc, cache);
                 }
             }
         }
@@ -796,6 +873,60 @@ impl Checker {
         acc.ed = vmax(acc.ed, edb);
         acc.u = vmax(acc.u, ub);
         acc.q2 = Some(acc.q2.map_or(q[1], |h| h.hull(q[1])));
+    }
+
+    /// What a node of the bisection tree needs that depends on the motion only (not on the
+    /// gains): the interval IK of its task box (or that it failed), the task-space rate
+    /// ranges and, in closed form, the joint rates qdot_d = J^-1 xdot_d and
+    /// qddot_d = J^-1 (xddot_d - Jdot qdot_d).
+    fn motion_node(
+        &self,
+        x: &[CubicB; 3],
+        len: Ball,
+        depth: u32,
+        ranges: Option<([Interval; 3], [Interval; 3])>,
+    ) -> MotionNode {
+        let s = &self.settings;
+        let xbox: [Interval; 3] = std::array::from_fn(|c| x[c].bernstein_hull(len));
+        let ik = match s.evaluator {
+            Evaluator::Closed => self
+                .closed
+                .ik_trig(&xbox, self.arm.q2_min, self.arm.q2_max)
+                .map(|(q, tr)| (q, Some(tr))),
+            Evaluator::Robot => task_box_ik(&self.arm, &xbox, true).map(|q| (q, None)),
+        };
+        let node = |ik| MotionNode { ik, nominal: None };
+        let (q, trig) = match ik {
+            Ok(v) => v,
+            Err(_) if depth < s.kinematic_depth => return node(NodeIk::Split),
+            Err(_) => {
+                let mid = len.centre() * 0.5;
+                let xm: [f64; 3] = std::array::from_fn(|c| x[c].eval_centre(mid)[0]);
+                let certain = self.arm.inverse_kinematics(&xm).is_err();
+                return node(NodeIk::Failed { certain });
+            }
+        };
+        let (xd, xdd) = match ranges {
+            Some(r) => r,
+            None => (
+                std::array::from_fn(|c| x[c].velocity_range(len)),
+                std::array::from_fn(|c| x[c].acceleration_range(len)),
+            ),
+        };
+        match trig {
+            Some(tr) => {
+                let (qd, qdd) = self.closed.joint_rates(&tr, &xd, &xdd);
+                node(NodeIk::Closed {
+                    q,
+                    trig: tr,
+                    xd,
+                    xdd,
+                    qd,
+                    qdd,
+                })
+            }
+            None => node(NodeIk::Robot { q, xd, xdd }),
+        }
     }
 
     /// The commanded torque without disturbance (e = 0, u = 0) at offset `s` of the cubics

@@ -17,6 +17,7 @@
 //! All model constants are kept as intervals computed from the robot's parameters, so the
 //! interval evaluation encloses the exact real model (their rounding included).
 
+use crate::fast::Fin;
 use robot::interval::{round_down, round_up};
 use robot::{Interval, Mat3, Planar3, Scalar};
 
@@ -99,18 +100,30 @@ pub struct Consts<T> {
 }
 
 impl Consts<Interval> {
-    /// The same constants at the intervals' midpoints.
-    fn mid(&self) -> Consts<f64> {
-        let m = |v: Interval| v.mid();
+    /// The same constants mapped by `f` (to another scalar type).
+    fn map<T>(&self, f: impl Fn(Interval) -> T + Copy) -> Consts<T> {
         Consts {
-            l: self.l.map(m),
-            m: self.m.map(|a| a.map(|r| r.map(m))),
-            h: self.h.map(|a| a.map(|r| r.map(m))),
-            w: self.w.map(m),
-            beta: m(self.beta),
-            gamma: m(self.gamma),
-            delta: m(self.delta),
+            l: self.l.map(f),
+            m: self.m.map(|a| a.map(|r| r.map(f))),
+            h: self.h.map(|a| a.map(|r| r.map(f))),
+            w: self.w.map(f),
+            beta: f(self.beta),
+            gamma: f(self.gamma),
+            delta: f(self.delta),
         }
+    }
+
+    /// Whether every constant may enter a [`Fin`] evaluation.
+    fn all_small(&self) -> bool {
+        let m = self.map(Fin::small);
+        let all = |v: &[bool]| v.iter().all(|b| *b);
+        all(&m.l)
+            && all(&m.w)
+            && m.m.iter().flatten().all(|r| all(r))
+            && m.h.iter().flatten().all(|r| all(r))
+            && m.beta
+            && m.gamma
+            && m.delta
     }
 }
 
@@ -119,6 +132,10 @@ impl Consts<Interval> {
 pub struct ClosedForm {
     iv: Consts<Interval>,
     pt: Consts<f64>,
+    fin: Consts<Fin>,
+    /// Every constant and friction parameter allows the [`Fin`] fast path (see
+    /// [`crate::fast`]); always true for a physical robot.
+    fast_ok: bool,
     /// Which terms b, c, d of M = a + b c2 + c c3 + d c23 are nonzero, per entry.
     m_nz: [[[bool; 3]; 3]; 4],
     viscous: [f64; 3],
@@ -214,8 +231,15 @@ impl ClosedForm {
             h,
             w,
         };
+        let small = |v: f64| v.is_finite() && v.abs() <= Fin::LIMIT;
+        let fast_ok = iv.all_small()
+            && arm.viscous.iter().chain(&arm.coulomb).all(|v| small(*v))
+            && small(arm.friction_smoothing)
+            && arm.friction_smoothing >= 1.0 / Fin::LIMIT;
         Self {
-            pt: iv.mid(),
+            pt: iv.map(Interval::mid),
+            fin: iv.map(Fin::of),
+            fast_ok,
             iv,
             m_nz,
             viscous: arm.viscous,
@@ -241,6 +265,16 @@ impl ClosedScalar for Interval {
     #[inline]
     fn consts(cf: &ClosedForm) -> &Consts<Self> {
         &cf.iv
+    }
+}
+impl ClosedScalar for Fin {
+    #[inline]
+    fn of(c: Interval) -> Self {
+        Fin::of(c)
+    }
+    #[inline]
+    fn consts(cf: &ClosedForm) -> &Consts<Self> {
+        &cf.fin
     }
 }
 impl ClosedScalar for f64 {
@@ -347,6 +381,50 @@ impl ClosedForm {
         let g = self.gravity(tr);
         let f = self.friction(qd);
         std::array::from_fn(|i| m[i][0] * qdd[0] + m[i][1] * qdd[1] + m[i][2] * qdd[2] + h[i] + g[i] + f[i])
+    }
+
+    /// [`ClosedForm::inverse_dynamics`] over boxes, bit for bit, on the cheaper [`Fin`]
+    /// arithmetic when every input is small ([`Fin::small`]; always, for the boxes of a
+    /// motion inside the workspace), else on robot's intervals.
+    #[inline]
+    pub fn inverse_dynamics_box(
+        &self,
+        tr: &Trig<Interval>,
+        qd: &[Interval; 3],
+        qdd: &[Interval; 3],
+    ) -> [Interval; 3] {
+        let small = self.fast_ok
+            && [tr.c_abs, tr.s_abs, tr.c_rel, tr.s_rel, *qd, *qdd]
+                .iter()
+                .flatten()
+                .all(|v| Fin::small(*v));
+        if !small {
+            return self.inverse_dynamics(tr, qd, qdd);
+        }
+        let f = |a: [Interval; 3]| a.map(Fin::of);
+        let tf = Trig {
+            c_abs: f(tr.c_abs),
+            s_abs: f(tr.s_abs),
+            c_rel: f(tr.c_rel),
+            s_rel: f(tr.s_rel),
+        };
+        self.inverse_dynamics(&tf, &f(*qd), &f(*qdd)).map(Fin::iv)
+    }
+
+    /// The joint rates of a box: qdot = J^-1 xdot (paper (9)) and
+    /// qddot = J^-1 (xddot - Jdot qdot) (12), with the absolute rate theta3' = phi' exactly.
+    pub fn joint_rates(
+        &self,
+        tr: &Trig<Interval>,
+        xd: &[Interval; 3],
+        xdd: &[Interval; 3],
+    ) -> ([Interval; 3], [Interval; 3]) {
+        let ji = self.inverse_jacobian_factors(tr);
+        let qd = ji.apply(xd);
+        let om = [qd[0], qd[0] + qd[1], xd[2]];
+        let jd = self.jdot_qdot(tr, &om);
+        let qdd = ji.apply(&std::array::from_fn(|i| xdd[i] - jd[i]));
+        (qd, qdd)
     }
 
     /// J^-1 v through the wrist: (v_wx, v_wy) = (v_x + l3 sin theta3 v_phi,
@@ -527,6 +605,14 @@ mod tests {
                 prop_assert!(rel(cc[i], cq[i], scale) < 1e-12);
             }
             if q[1].sin().abs() > 0.1 {
+                let ti = Trig::from_q(&q.map(Interval::point));
+                let (pd, pdd) = (qd.map(Interval::point), qdd.map(Interval::point));
+                let ji = cf.inverse_jacobian_factors(&ti);
+                let qdi = ji.apply(&pd);
+                let omi = [qdi[0], qdi[0] + qdi[1], pd[2]];
+                let jdi = cf.jdot_qdot(&ti, &omi);
+                let qddi = ji.apply(&std::array::from_fn(|i| pdd[i] - jdi[i]));
+                prop_assert_eq!(cf.joint_rates(&ti, &pd, &pdd), (qdi, qddi));
                 let jv = cf.inverse_jacobian(&tr, &qd);
                 let jf = cf.inverse_jacobian_factors(&tr).apply(&qd);
                 for i in 0..3 {
@@ -561,6 +647,8 @@ mod tests {
             for i in 0..3 {
                 prop_assert!(tau[i].contains(want[i]), "joint {i}: {} not in {:?}", want[i], tau[i]);
             }
+            // the fast path is the same enclosure, bit for bit
+            prop_assert_eq!(cf.inverse_dynamics_box(&tr, &qdb, &qddb), tau);
         }
     }
 

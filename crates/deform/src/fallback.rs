@@ -78,14 +78,20 @@
 //! segments step four (K = 32 ... 256, about 12 K = 16 equivalents), each other entry one,
 //! the retiming scan [`RetimeSearch::grid`] plus about nine for the bisection.
 //! `benches/fallback.rs` measures the worst case, the `shipped-none` scenario (every step
-//! tried, none passes, nothing pruned): 37 checks; on the shared 2-core machine at a load
-//! average of 8-9, median 164 ms wall (124 ms mean wall, 50 ms CPU per run; the base check
-//! alone 2.8 ms wall), a failing check being ~1.3 ms CPU there (336 interval evaluations on
-//! 48 intervals). That is an order of magnitude above a 5 ms budget; the knobs are
-//! [`FallbackPlan`]'s caps (gain tolerance, `max_segments`, `max_entries`, the retiming
-//! grid) and the plan's steps, and the cost of one check.
+//! tried, none passes, nothing pruned): 37 checks, a failing check ~0.6 ms (336 interval
+//! evaluations on 48 intervals). On the shared 2-core machine (load 2-3) the median is
+//! 34 ms wall (37 ms CPU per run; the base check alone 0.59 ms), 282 M instructions
+//! (callgrind); before the lean interval arithmetic and the gain search's node cache (which
+//! re-checks one motion with other gains and so keeps each node's IK, J^-1, rates and
+//! nominal torque) 39-49 ms and 454 M, the gain step alone going from 126 M to 42 M. The rest
+//! is the segments step (K up to 256), the other entries and the retiming scan, about 8-10 ms
+//! each. That is still about seven times a 5 ms budget; the knobs are [`FallbackPlan`]'s caps
+//! (gain tolerance, `max_segments`, `max_entries`, the retiming grid) and the plan's steps,
+//! and the cost of one check. (Stopping a failing check at its first interval over a limit
+//! would save more, but then a failed attempt's margin is only an upper bound of its
+//! smallest one, which the reports would have to say.)
 
-use crate::check::{BoundKind, Checker, Report, Settings};
+use crate::check::{BoundKind, Checker, NodeCache, Report, Settings};
 use crate::constants::WorkspaceConstants;
 use crate::error::DeformError;
 use crate::lte::{Deformed, Goal, retarget};
@@ -735,12 +741,15 @@ pub fn tune_gains(
     let mut best: Option<(f64, [f64; 3], Report)> = None;
     let mut report = Report::default();
     let mut error = None;
+    // every check is of the same motion with other gains: the motion-only part of each
+    // node is computed once
+    let mut cache = NodeCache::default();
     let f = |x: &[f64; 3]| -> f64 {
         let kp = to_kp(x);
         let s = settings.clone().gains(critically_damped(kp));
         match Checker::with_constants(arm, s, constants.clone()) {
             Ok(c) => {
-                c.check_deformed(deformed, &mut report);
+                c.check_deformed_cached(deformed, &mut report, Some(&mut cache));
                 let v = minimax_objective(&report);
                 trace.push(GainPoint {
                     kp,

@@ -66,6 +66,7 @@ pub mod closed;
 pub mod constants;
 pub mod error;
 pub mod fallback;
+pub mod fast;
 pub mod grid;
 pub mod ik;
 pub mod joint;
