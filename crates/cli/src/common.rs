@@ -153,22 +153,23 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     result
 }
 
-/// The index of a library entry given by `text`: its name first, then its index in the
-/// order `ocp-bake info` lists; an error names the range and where the names are listed.
-pub fn entry_index(entries: &[library::Entry], text: &str, path: &str) -> Result<usize, CliError> {
-    if let Some(i) = entries.iter().position(|e| e.name == text) {
+/// The index of the library entry that `text` names among `names` (in library order): a
+/// name first, then an index in the order `ocp-bake info` lists; an error names the range
+/// and where the names are listed.
+pub fn entry_index(names: &[&str], text: &str, path: &str) -> Result<usize, CliError> {
+    if let Some(i) = names.iter().position(|&n| n == text) {
         return Ok(i);
     }
     match text.trim().parse::<usize>() {
-        Ok(i) if i < entries.len() => Ok(i),
-        Ok(i) if entries.is_empty() => Err(CliError::input(format!(
+        Ok(i) if i < names.len() => Ok(i),
+        Ok(i) if names.is_empty() => Err(CliError::input(format!(
             "--entry {i}: the library {path} has no entries; bake one with ocp-bake"
         ))),
         Ok(i) => Err(CliError::input(format!(
             "--entry {i}: the library has {} entries (indices 0..={}); pick an index or a name from \
              `ocp-bake info {path}`",
-            entries.len(),
-            entries.len() - 1
+            names.len(),
+            names.len() - 1
         ))),
         Err(_) => Err(CliError::input(format!(
             "--entry {text}: no entry has this name; pick one from `ocp-bake info {path}`"

@@ -94,7 +94,7 @@ pub use joint::JointSampler;
 pub use lte::{Deformed, Goal, retarget};
 pub use paper::{joint_rate_bounds, torque_bound, torque_bound_per_joint};
 pub use poly::{Cubic, CubicI, bernstein_hull};
-pub use select::{EntryMetric, nearest_entry, nearest_entry_with, rank_entries};
+pub use select::{Candidate, EntryMetric, nearest_entry, nearest_entry_with, rank_entries};
 pub use stored::{StoredTrajectory, summarize_intervals};
 pub use tracking::{ErrorGains, Gains, impulse_l1, paper_error_bounds, tracking_bounds};
 

@@ -1,7 +1,7 @@
 //! Choosing which library entry to deform (the paper's last fallback: "deform another
 //! precomputed optimal trajectory").
 
-use library::{BoundaryState, Entry, EntryStatus};
+use library::{BoundaryState, Entry, EntryOutline, EntryStatus, Problem};
 use serde::{Deserialize, Serialize};
 
 /// Weights of the scaled distance between boundary states.
@@ -40,12 +40,59 @@ impl EntryMetric {
     }
 }
 
+/// What selection reads of a library entry: its problem and whether it can be deformed. Both
+/// a whole [`Entry`] and the [`EntryOutline`] of a library's index qualify, so a one-shot
+/// query selects from the index before it reads any trajectory.
+pub trait Candidate {
+    /// The problem the entry solves.
+    fn problem(&self) -> &Problem;
+    /// Solved, with a stored trajectory.
+    fn deformable(&self) -> bool;
+}
+
+impl Candidate for Entry {
+    fn problem(&self) -> &Problem {
+        &self.problem
+    }
+    fn deformable(&self) -> bool {
+        matches!(self.status, EntryStatus::Solved) && self.trajectory.is_some()
+    }
+}
+
+impl Candidate for EntryOutline {
+    fn problem(&self) -> &Problem {
+        &self.problem
+    }
+    fn deformable(&self) -> bool {
+        matches!(self.status, EntryStatus::Solved) && self.has_trajectory
+    }
+}
+
+/// The selection distance of a deformable candidate: the squared distance of the end states
+/// and, when `start` is given, of the start states; `None` when not deformable or not finite.
+fn distance<C: Candidate>(
+    e: &C,
+    goal: &BoundaryState,
+    start: Option<&BoundaryState>,
+    metric: &EntryMetric,
+) -> Option<f64> {
+    if !e.deformable() {
+        return None;
+    }
+    let p = e.problem();
+    let mut d = metric.distance_squared(&p.end, goal);
+    if let Some(s) = start {
+        d += metric.distance_squared(&p.start, s);
+    }
+    d.is_finite().then_some(d)
+}
+
 /// The solved entry whose boundary states are nearest to the goal under the default
 /// [`EntryMetric`]: the sum of the squared distances of the end states and, when `start` is
 /// given, of the start states. Failed entries and entries without a trajectory are skipped;
 /// ties go to the first. `None` if no entry qualifies.
-pub fn nearest_entry(
-    entries: &[Entry],
+pub fn nearest_entry<'a, C: Candidate + 'a>(
+    entries: impl IntoIterator<Item = &'a C>,
     goal: &BoundaryState,
     start: Option<&BoundaryState>,
 ) -> Option<usize> {
@@ -53,22 +100,17 @@ pub fn nearest_entry(
 }
 
 /// [`nearest_entry`] with explicit weights.
-pub fn nearest_entry_with(
-    entries: &[Entry],
+pub fn nearest_entry_with<'a, C: Candidate + 'a>(
+    entries: impl IntoIterator<Item = &'a C>,
     goal: &BoundaryState,
     start: Option<&BoundaryState>,
     metric: &EntryMetric,
 ) -> Option<usize> {
     let mut best: Option<(usize, f64)> = None;
-    for (i, e) in entries.iter().enumerate() {
-        if !matches!(e.status, EntryStatus::Solved) || e.trajectory.is_none() {
-            continue;
-        }
-        let mut d = metric.distance_squared(&e.problem.end, goal);
-        if let Some(s) = start {
-            d += metric.distance_squared(&e.problem.start, s);
-        }
-        if d.is_finite() && best.is_none_or(|(_, b)| d < b) {
+    for (i, e) in entries.into_iter().enumerate() {
+        if let Some(d) = distance(e, goal, start, metric)
+            && best.is_none_or(|(_, b)| d < b)
+        {
             best = Some((i, d));
         }
     }
@@ -81,23 +123,16 @@ pub fn nearest_entry_with(
 /// [`nearest_entry_with`]'s choice. Entries whose distance is not finite are left out.
 ///
 /// The fallback "deform another precomputed optimal trajectory" (§V, end) walks this list.
-pub fn rank_entries(
-    entries: &[Entry],
+pub fn rank_entries<'a, C: Candidate + 'a>(
+    entries: impl IntoIterator<Item = &'a C>,
     goal: &BoundaryState,
     start: Option<&BoundaryState>,
     metric: &EntryMetric,
 ) -> Vec<(usize, f64)> {
     let mut ranked: Vec<(usize, f64)> = entries
-        .iter()
+        .into_iter()
         .enumerate()
-        .filter(|(_, e)| matches!(e.status, EntryStatus::Solved) && e.trajectory.is_some())
-        .filter_map(|(i, e)| {
-            let mut d = metric.distance_squared(&e.problem.end, goal);
-            if let Some(s) = start {
-                d += metric.distance_squared(&e.problem.start, s);
-            }
-            d.is_finite().then_some((i, d))
-        })
+        .filter_map(|(i, e)| distance(e, goal, start, metric).map(|d| (i, d)))
         .collect();
     // stable: equal distances stay in library order
     ranked.sort_by(|a, b| a.1.total_cmp(&b.1));

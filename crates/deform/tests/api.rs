@@ -370,6 +370,23 @@ fn nearest_entry_uses_the_scaled_metric_and_skips_failures() {
         Some(3)
     );
     assert_eq!(nearest_entry(&entries[1..2], &DEFORM_END, None), None);
+    // a library index's outlines select exactly as the decoded entries do
+    let outlines: Vec<library::EntryOutline> = entries.iter().map(library::EntryOutline::of).collect();
+    for (goal, start) in [
+        (DEFORM_END, None),
+        (NOMINAL_END, Some(&START)),
+        ([0.1, 0.41, 0.0, 0.0, 0.0, 0.0], Some(&far_start)),
+    ] {
+        assert_eq!(
+            nearest_entry(&outlines, &goal, start),
+            nearest_entry(&entries, &goal, start)
+        );
+        let m = deform::EntryMetric::default();
+        assert_eq!(
+            deform::rank_entries(&outlines, &goal, start, &m),
+            deform::rank_entries(&entries, &goal, start, &m)
+        );
+    }
     // metric: 1 rad of phi weighs like 0.1 m, 1 m/s like 0.25 m
     let m = deform::EntryMetric::default();
     let z = [0.0; 6];

@@ -74,7 +74,8 @@ pub fn run(args: &PlotArgs) -> Result<i32, CliError> {
     let lib = library::read_for_robot(&args.library, &library::robot_fingerprint(&arm), &arm.name)
         .map_err(|e| CliError::input(e.to_string()))?;
     let path = args.library.display().to_string();
-    let i = entry_index(&lib.entries, &args.entry, &path)?;
+    let names: Vec<&str> = lib.entries.iter().map(|e| e.name.as_str()).collect();
+    let i = entry_index(&names, &args.entry, &path)?;
     let fig = figure(&arm, &lib.entries[i], i, args.snapshots as usize, &path)?;
     let mut svg = String::new();
     draw_into(&mut svg, &fig)

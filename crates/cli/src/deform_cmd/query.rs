@@ -2,9 +2,9 @@
 //! the header facts (entry, distance, deformation size, grid) both outputs print.
 
 use super::config::{DeformConfig, EntryChoice};
-use crate::common::{CliError, load_robot};
+use crate::common::{CliError, entry_index, load_robot};
 use deform::{BoundKind, Boundary, DeformError, EntryMetric, Report, StoredTrajectory};
-use library::{BoundaryState, Entry, EntryOutline, EntryStatus, LibraryFile, Problem, robot_fingerprint};
+use library::{BoundaryState, EntryOutline, EntryStatus, LibraryFile, Problem, robot_fingerprint};
 use robot::{IkError, Planar3};
 use serde::Serialize;
 
@@ -224,52 +224,16 @@ pub fn load_library(cfg: &DeformConfig, arm: &Planar3) -> Result<LibraryFile, Cl
     Ok(lib)
 }
 
-/// A stand-in entry for selection: the outline's problem and status, and an empty trajectory
-/// where the entry stores one. [`deform::nearest_entry`] reads only these, so it chooses
-/// from the index exactly as it would from the decoded entries, without reading them; the
-/// stand-ins are dropped once it has chosen, never deformed. (Names and messages stay
-/// empty: selection does not read them, and so no string is copied.)
-fn selection_stand_in(o: &EntryOutline) -> Entry {
-    let empty = library::Trajectory {
-        t: Vec::new(),
-        x: Vec::new(),
-        xd: Vec::new(),
-        xdd: Vec::new(),
-        tau: Vec::new(),
-    };
-    Entry {
-        name: String::new(),
-        problem: o.problem.clone(),
-        problem_hash: o.problem_hash,
-        status: match o.status {
-            EntryStatus::Solved => EntryStatus::Solved,
-            EntryStatus::Failed { .. } => EntryStatus::Failed {
-                reason: String::new(),
-            },
-        },
-        solve: library::SolveRecord {
-            status: String::new(),
-            sqp_iterations: o.solve.sqp_iterations,
-            qp_iterations: o.solve.qp_iterations,
-            objective: o.solve.objective,
-            max_defect: o.solve.max_defect,
-            kkt_residual: o.solve.kkt_residual,
-        },
-        trajectory: o.has_trajectory.then_some(empty),
-        intervals: Vec::new(),
-    }
-}
-
 /// The entry to deform: by --entry (name first, then index), else the nearest solved one.
 fn select(cfg: &DeformConfig, lib: &LibraryFile) -> Result<(usize, &'static str), CliError> {
     let path = cfg.library.display();
     let n = lib.len();
     let idx = match &cfg.entry {
         EntryChoice::Nearest => {
-            let stand_ins: Vec<Entry> = lib.outlines().map(selection_stand_in).collect();
-            let i = deform::nearest_entry(&stand_ins, &cfg.goal, cfg.start.as_ref()).ok_or_else(|| {
-                CliError::input(format!("{path}: no solved entry to deform; re-bake the library"))
-            })?;
+            let i =
+                deform::nearest_entry(lib.outlines(), &cfg.goal, cfg.start.as_ref()).ok_or_else(|| {
+                    CliError::input(format!("{path}: no solved entry to deform; re-bake the library"))
+                })?;
             return Ok((i, "nearest"));
         }
         EntryChoice::Index(i) if *i < n => *i,
@@ -278,24 +242,10 @@ fn select(cfg: &DeformConfig, lib: &LibraryFile) -> Result<(usize, &'static str)
                 "entry index {i} is outside the library"
             )));
         }
-        EntryChoice::Named(name) => match lib.outlines().position(|e| &e.name == name) {
-            Some(i) => i,
-            None => match name.parse::<usize>() {
-                Ok(i) if i < n => i,
-                Ok(i) => {
-                    return Err(CliError::input(format!(
-                        "--entry {i}: the library has {n} entries (indices 0..={}); pick an index or a name from \
-                         `ocp-bake info {path}`",
-                        n - 1
-                    )));
-                }
-                Err(_) => {
-                    return Err(CliError::input(format!(
-                        "--entry {name}: no entry has this name; pick one from `ocp-bake info {path}`"
-                    )));
-                }
-            },
-        },
+        EntryChoice::Named(name) => {
+            let names: Vec<&str> = lib.outlines().map(|e| e.name.as_str()).collect();
+            entry_index(&names, name, &path.to_string())?
+        }
     };
     let e = lib.outline(idx).expect("idx < lib.len()");
     if let EntryStatus::Failed { reason } = &e.status {
