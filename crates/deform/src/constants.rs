@@ -505,7 +505,7 @@ impl WorkspaceConstants {
     /// Makes stored constants the cached ones for `arm`, so that [`WorkspaceConstants::cached`]
     /// (and every [`crate::Checker::new`]) uses them; returns false, caching nothing, when they
     /// cannot be used. The caller vouches that they belong to `arm` (a library checks the
-    /// robot's fingerprint and the payload's checksum before this is reached).
+    /// robot's fingerprint and the index's checksum, which covers them, before this is reached).
     pub fn install(arm: &Planar3, stored: &library::RobotConstants) -> bool {
         let Some(c) = Self::from_stored(stored) else {
             return false;
