@@ -390,6 +390,55 @@ impl Report {
     }
 }
 
+/// Relative slack of a screened failure ([`Checker::prove`]): a screen's bound counts as a
+/// failure of the full check only when it exceeds the limit by more than this fraction of
+/// it. The screen's boxes are the full check's, or nested in them up to rounding (about
+/// 1e-15 relative per operation); the slack keeps that rounding from ever deciding.
+pub const SCREEN_GUARD: f64 = 1e-6;
+
+/// Where an early-exit check ([`Checker::prove`]) found the motion not certified: one
+/// interval and joint, not the smallest margin over the motion (that needs a full check).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FirstFailure {
+    /// Grid interval index.
+    pub interval: usize,
+    /// Interval start (s).
+    pub t0: f64,
+    /// Interval end (s).
+    pub t1: f64,
+    /// Joint (0-based) whose bound exceeds its limit; `None` when q2 is not proven inside
+    /// the workspace on the interval.
+    pub joint: Option<usize>,
+    /// The bound found (N m; infinite for the workspace): the full check's own bound when
+    /// `screened` is false, else a lower bound of it (a bound over sub-intervals with a
+    /// smaller disturbance response, see [`Checker::prove`]).
+    pub bound: f64,
+    /// The limit it exceeds (N m; for the paper bound the smallest limit).
+    pub tau_max: f64,
+    /// (tau_max - bound) / tau_max (minus infinity for the workspace): the full check's
+    /// smallest relative margin is at most this (plus [`SCREEN_GUARD`] when `screened`).
+    pub relative_margin: f64,
+    /// Found by the screen of suspect intervals (out of time order) rather than by the
+    /// in-order pass.
+    pub screened: bool,
+}
+
+/// The answer of [`Checker::prove`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum Proof {
+    /// Every interval proven: the report is the full check's.
+    Feasible,
+    /// Not certified: the first failure found.
+    Fails(FirstFailure),
+}
+
+impl Proof {
+    /// Whether every interval was proven.
+    pub fn feasible(&self) -> bool {
+        matches!(self, Proof::Feasible)
+    }
+}
+
 /// Per-joint limits tau_max,i.
 fn limits(arm: &Planar3) -> [f64; 3] {
     arm.tau_max
@@ -486,6 +535,34 @@ struct MotionNode {
     nominal: Option<[f64; 3]>,
 }
 
+/// One node's evaluation with the gains: its q box, the local |w| bound, the tracking-error
+/// boxes used, the joint rates and the torque enclosure.
+#[derive(Debug, Clone, Copy)]
+struct NodeEval {
+    q: [Interval; 3],
+    w_here: [f64; 3],
+    eb: [f64; 3],
+    edb: [f64; 3],
+    ub: [f64; 3],
+    qd: [Interval; 3],
+    qdd: [Interval; 3],
+    tau: [Interval; 3],
+}
+
+/// What the screen of one grid interval found ([`Checker::prove`]): per joint the largest
+/// torque-enclosure magnitude over its leaves, whether a leaf's workspace proof failed,
+/// whether it stopped at a leaf over `stop` x tau_max, and the running max of the leaves'
+/// local |w| bounds.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Screen {
+    pub(crate) tau: [f64; 3],
+    pub(crate) kin_fail: bool,
+    pub(crate) evals: u32,
+    stop: f64,
+    stopped: bool,
+    w_run: [f64; 3],
+}
+
 /// The motion-only quantities of every node a check visited, keyed by the node's time
 /// interval, for checks of the same deformed motion with the same settings except the gains
 /// (the gain search (37) of [`crate::tune_gains`]): those checks then skip the IK, J^-1
@@ -494,6 +571,8 @@ struct MotionNode {
 pub(crate) struct NodeCache {
     map: std::collections::HashMap<(u64, u64), usize>,
     nodes: Vec<MotionNode>,
+    /// Per node its end time and depth (for [`Checker::w_floor`]).
+    meta: Vec<(f64, u32)>,
 }
 
 /// Componentwise max.
@@ -647,22 +726,325 @@ impl Checker {
         &self,
         d: &Deformed<'_>,
         report: &mut Report,
-        mut cache: Option<&mut NodeCache>,
+        cache: Option<&mut NodeCache>,
     ) {
-        report.intervals.clear();
-        report.motion_time = d.t_h;
-        report.segments = self.settings.segments;
-        report.tracking = self.tracking;
-        report.decided_by = self.settings.bound_kind;
-        report.evaluations = 0;
+        let stopped = self.run_grid(d, report, cache, false);
+        debug_assert!(stopped.is_none());
+    }
+
+    /// The grid in time order into `report`; with `stop_at_failure`, stops after the first
+    /// interval that fails the deciding bound (returned; the report then holds the intervals
+    /// up to it and no verdict), else (or when none fails) ends with the verdict: the full
+    /// check. Time order is what the running max of the local |w| bound needs, so every
+    /// interval it evaluates is the full check's, bit for bit.
+    fn run_grid(
+        &self,
+        d: &Deformed<'_>,
+        report: &mut Report,
+        mut cache: Option<&mut NodeCache>,
+        stop_at_failure: bool,
+    ) -> Option<usize> {
+        self.report_header(d, report);
         let rp = d.r_powers::<Ball>();
         let mut w_running = [0.0f64; 3];
         for g in SuperimposedGrid::new(d, self.settings.segments) {
             let ir = self.interval(d, &g, &rp, &mut w_running, cache.as_deref_mut());
             report.evaluations += ir.evaluations;
             report.intervals.push(ir);
+            if stop_at_failure && self.interval_fails(&ir) {
+                return Some(report.intervals.len() - 1);
+            }
         }
         self.verdict(report);
+        None
+    }
+
+    /// A report's fields that do not depend on the intervals.
+    fn report_header(&self, d: &Deformed<'_>, report: &mut Report) {
+        report.intervals.clear();
+        report.motion_time = d.t_h;
+        report.segments = self.settings.segments;
+        report.tracking = self.tracking;
+        report.decided_by = self.settings.bound_kind;
+        report.evaluations = 0;
+    }
+
+    /// Whether one interval makes the deciding bound's verdict infeasible (exactly the test
+    /// of [`Checker::verdict`], interval by interval).
+    fn interval_fails(&self, ir: &IntervalReport) -> bool {
+        if !ir.kinematic_ok {
+            return true;
+        }
+        match self.settings.bound_kind {
+            BoundKind::Sound => (0..3).any(|i| !(ir.relative_margin[i] >= 0.0)),
+            BoundKind::Paper => {
+                let min_limit = limits(&self.arm).iter().fold(f64::INFINITY, |m, v| m.min(*v));
+                !((min_limit - ir.tau_paper) / min_limit >= 0.0)
+            }
+        }
+    }
+
+    /// The failure of interval `n` of a full-check pass (`ir` failed [`Checker::interval_fails`]).
+    fn failure_of(&self, n: usize, ir: &IntervalReport) -> FirstFailure {
+        let tau_max = limits(&self.arm);
+        let (joint, bound, limit, rel) = if !ir.kinematic_ok {
+            (None, f64::INFINITY, f64::NAN, f64::NEG_INFINITY)
+        } else {
+            match self.settings.bound_kind {
+                BoundKind::Sound => {
+                    let j = (0..3).fold(0, |b, i| {
+                        let (r, rb) = (ir.relative_margin[i], ir.relative_margin[b]);
+                        if r < rb || (r.is_nan() && !rb.is_nan()) {
+                            i
+                        } else {
+                            b
+                        }
+                    });
+                    (Some(j), ir.tau_sound[j], tau_max[j], ir.relative_margin[j])
+                }
+                BoundKind::Paper => {
+                    let m = tau_max.iter().fold(f64::INFINITY, |m, v| m.min(*v));
+                    let j = (0..3).fold(0, |b, i| if tau_max[i] < tau_max[b] { i } else { b });
+                    (Some(j), ir.tau_paper, m, (m - ir.tau_paper) / m)
+                }
+            }
+        };
+        FirstFailure {
+            interval: n,
+            t0: ir.t0,
+            t1: ir.t1,
+            joint,
+            bound,
+            tau_max: limit,
+            relative_margin: if rel.is_nan() { f64::NEG_INFINITY } else { rel },
+            screened: false,
+        }
+    }
+
+    /// Early-exit check: is the deformed motion `d` certified feasible? Stops at the first
+    /// failure it finds, looking first where failures are likely: the intervals holding the
+    /// instants `hints` (fractions of t_h in [0, 1], e.g. where an earlier attempt failed),
+    /// then the two intervals with the largest undisturbed torque at their midpoint relative
+    /// to the limits (an f64 score, one point of each interval's torque range). Those are
+    /// screened out of time order; then the grid is checked in time order as by
+    /// [`Checker::check_deformed`], stopping at its first failing interval.
+    ///
+    /// `Proof::Feasible` only comes from that in-order pass having proven every interval,
+    /// and then `report` is the full check's report, bit for bit. On `Proof::Fails`,
+    /// `report` holds the intervals the in-order pass evaluated (none when a screen found
+    /// the failure) and the verdict of the failure found, not the binding one.
+    ///
+    /// The screen of an interval (sound bound only) bisects it to `split_depth` everywhere
+    /// (the full check bisects only where loose, and deeper only for the workspace proof,
+    /// as the screen does) and bounds each leaf with the tracking-error boxes of the running
+    /// max of the local |w| bound over the screen's own leaves since the interval's start
+    /// (where the full check's running max starts at time 0 and runs over its coarser
+    /// leaves: every screen leaf lies in a leaf of the full check, whose box and so whose
+    /// local |w| bound is at least as large). So each screen leaf is a leaf of the full
+    /// check evaluated with a smaller |w| (a subset: every operation is inclusion-isotone),
+    /// or lies inside one (nested boxes, up to rounding): the screen's bound is at most the
+    /// full check's on that interval, and a screened failure beyond [`SCREEN_GUARD`] is a
+    /// failure of the full check. A screen can only say "fails", never "feasible".
+    pub fn prove(&self, d: &Deformed<'_>, hints: &[f64], report: &mut Report) -> Proof {
+        self.prove_cached(d, hints, report, None)
+    }
+
+    /// [`Checker::prove`] with the node cache of [`Checker::check_deformed_cached`].
+    pub(crate) fn prove_cached(
+        &self,
+        d: &Deformed<'_>,
+        hints: &[f64],
+        report: &mut Report,
+        mut cache: Option<&mut NodeCache>,
+    ) -> Proof {
+        if self.settings.bound_kind == BoundKind::Sound {
+            let grid: Vec<GridInterval> = SuperimposedGrid::new(d, self.settings.segments).collect();
+            let rp = d.r_powers::<Ball>();
+            for n in self.suspects(d, &grid, hints, 2) {
+                let floor = cache.as_deref().map_or([0.0; 3], |c| self.w_floor(c, grid[n].t0));
+                let sc =
+                    self.screen_interval(d, &grid[n], &rp, 1.0 + SCREEN_GUARD, floor, cache.as_deref_mut());
+                if let Some(f) = self.screened_failure(n, &grid[n], &sc) {
+                    self.report_header(d, report);
+                    report.evaluations = sc.evals;
+                    report.feasible = false;
+                    report.verdict = Verdict::TorqueLimit {
+                        interval: n,
+                        joint: f.joint.unwrap_or(0),
+                    };
+                    return Proof::Fails(f);
+                }
+            }
+        }
+        match self.run_grid(d, report, cache, true) {
+            None if report.feasible => Proof::Feasible,
+            None => unreachable!("a pass without a failing interval is feasible"),
+            Some(n) => {
+                let f = self.failure_of(n, &report.intervals[n]);
+                report.feasible = false;
+                report.verdict = match f.joint {
+                    None => Verdict::Workspace {
+                        interval: n,
+                        certain: report.intervals[n].workspace_violated,
+                    },
+                    Some(joint) => Verdict::TorqueLimit { interval: n, joint },
+                };
+                Proof::Fails(f)
+            }
+        }
+    }
+
+    /// The screen's bound per joint on grid interval `n` of `d` (see [`Checker::prove`]):
+    /// the largest torque enclosure over its leaves (bisected to `split_depth` everywhere,
+    /// the local |w| bound as a running max from the interval's start), at most the full
+    /// check's `tau_sound` there up to rounding. `None` when `n` is not an interval of the grid or a leaf's workspace proof
+    /// failed (the screen then says nothing). For tests and diagnostics.
+    pub fn screen_bound(&self, d: &Deformed<'_>, n: usize) -> Option<[f64; 3]> {
+        let g = SuperimposedGrid::new(d, self.settings.segments).nth(n)?;
+        let sc = self.screen_interval(d, &g, &d.r_powers::<Ball>(), f64::INFINITY, [0.0; 3], None);
+        (!sc.kin_fail).then_some(sc.tau)
+    }
+
+    /// The intervals to screen, in order: those holding the instants `hints` (fractions of
+    /// t_h), then the `by_score` best by the f64 score max_i |tau_i| / tau_max,i of the
+    /// undisturbed torque at the midpoint; no interval twice.
+    pub(crate) fn suspects(
+        &self,
+        d: &Deformed<'_>,
+        grid: &[GridInterval],
+        hints: &[f64],
+        by_score: usize,
+    ) -> Vec<usize> {
+        let mut out: Vec<usize> = Vec::new();
+        let t_h = d.t_h;
+        for h in hints {
+            let t = (h * t_h).clamp(0.0, t_h);
+            let n = grid.partition_point(|g| g.t0 <= t).saturating_sub(1);
+            if n < grid.len() && !out.contains(&n) {
+                out.push(n);
+            }
+        }
+        if by_score > 0 {
+            let tau_max = limits(&self.arm);
+            let mut scored: Vec<(f64, usize)> = grid
+                .iter()
+                .enumerate()
+                .filter(|(n, _)| !out.contains(n))
+                .map(|(n, g)| {
+                    let (x, v, a) = d.sample(0.5 * (g.t0 + g.t1));
+                    let p = self.nominal_at(&x, &v, &a);
+                    let r = (0..3).fold(f64::NEG_INFINITY, |m, i| m.max(p[i].abs() / tau_max[i]));
+                    // NaN (IK fails at the midpoint): the in-order pass will find it
+                    (if r.is_nan() { f64::NEG_INFINITY } else { r }, n)
+                })
+                .collect();
+            scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+            out.extend(scored.into_iter().take(by_score).map(|(_, n)| n));
+        }
+        out
+    }
+
+    /// The screen of one grid interval (see [`Checker::prove`]), stopping at the first leaf
+    /// whose bound exceeds `stop` x tau_max,i for some joint.
+    pub(crate) fn screen_interval(
+        &self,
+        d: &Deformed<'_>,
+        g: &GridInterval,
+        rp: &[Ball; 4],
+        stop: f64,
+        w_floor: [f64; 3],
+        cache: Option<&mut NodeCache>,
+    ) -> Screen {
+        let len: Ball = diff(g.t0, g.t1);
+        let (xs, dl) = d.parts_about(g.piece, g.t0, rp);
+        let x: [CubicB; 3] = std::array::from_fn(|c| xs[c].add(&dl[c]));
+        // the root's rate ranges as the full check passes them (used only at split depth 0)
+        let ranges = (self.settings.split_depth == 0).then(|| {
+            (
+                std::array::from_fn(|c| x[c].velocity_range(len)),
+                std::array::from_fn(|c| x[c].acceleration_range(len)),
+            )
+        });
+        let mut sc = Screen {
+            tau: [0.0; 3],
+            kin_fail: false,
+            evals: 0,
+            stop,
+            stopped: false,
+            w_run: w_floor,
+        };
+        self.screen_node(&x, len, g.t0, g.t1, 0, ranges, &mut sc, cache);
+        sc
+    }
+
+    /// One node of a screen: bisected down to `split_depth` without evaluating (the same
+    /// sub-intervals and Taylor cubics as the full check's bisection), then as in
+    /// [`Checker::sound`]: the local |w| bound is the running max over the screen's own
+    /// leaves (from `w_floor` at the interval's start).
+    #[allow(clippy::too_many_arguments)]
+    fn screen_node(
+        &self,
+        x: &[CubicB; 3],
+        len: Ball,
+        ta: f64,
+        tb: f64,
+        depth: u32,
+        ranges: Option<([Interval; 3], [Interval; 3])>,
+        sc: &mut Screen,
+        mut cache: Option<&mut NodeCache>,
+    ) {
+        if sc.stopped {
+            return;
+        }
+        let descend = |me: &Self, sc: &mut Screen, mut cache: Option<&mut NodeCache>| {
+            let half = len * 0.5;
+            let tm = 0.5 * (ta + tb);
+            me.screen_node(x, half, ta, tm, depth + 1, None, sc, cache.as_deref_mut());
+            let x2: [CubicB; 3] = std::array::from_fn(|c| x[c].shifted(half));
+            me.screen_node(&x2, half, tm, tb, depth + 1, None, sc, cache);
+        };
+        if depth < self.settings.split_depth {
+            return descend(self, sc, cache);
+        }
+        let (node, _) = self.node(x, len, ta, tb, depth, ranges, cache.as_deref_mut());
+        match node.ik {
+            NodeIk::Split => return descend(self, sc, cache),
+            NodeIk::Failed { .. } => {
+                sc.kin_fail = true;
+                return;
+            }
+            NodeIk::Closed { .. } | NodeIk::Robot { .. } => {}
+        }
+        let ev = self.eval_node(&node.ik, Some(&sc.w_run));
+        sc.w_run = vmax(sc.w_run, ev.w_here);
+        let tau = ev.tau;
+        sc.evals += 1;
+        let tau_max = limits(&self.arm);
+        sc.tau = vmax(
+            sc.tau,
+            tau.map(|t| if t.is_bounded() { t.mag() } else { f64::INFINITY }),
+        );
+        if (0..3).any(|i| !(sc.tau[i] <= sc.stop * tau_max[i])) {
+            sc.stopped = true;
+        }
+    }
+
+    /// A screen's failure when some joint's screened bound exceeds its limit by more than
+    /// [`SCREEN_GUARD`] (the joint with the smallest relative margin).
+    fn screened_failure(&self, n: usize, g: &GridInterval, sc: &Screen) -> Option<FirstFailure> {
+        let tau_max = limits(&self.arm);
+        let rel: [f64; 3] = std::array::from_fn(|i| (tau_max[i] - sc.tau[i]) / tau_max[i]);
+        let j = (0..3).fold(0, |b, i| if rel[i] < rel[b] { i } else { b });
+        (rel[j] < -SCREEN_GUARD).then_some(FirstFailure {
+            interval: n,
+            t0: g.t0,
+            t1: g.t1,
+            joint: Some(j),
+            bound: sc.tau[j],
+            tau_max: tau_max[j],
+            relative_margin: rel[j],
+            screened: true,
+        })
     }
 
     /// All bounds on one grid interval.
@@ -769,71 +1151,25 @@ impl Checker {
             let x2: [CubicB; 3] = std::array::from_fn(|c| x[c].shifted(half));
             me.sound(&x2, half, tm, tb, depth + 1, None, w, acc, cache);
         };
-        let key = (ta.to_bits(), tb.to_bits());
-        let cached = match (&cache, s.evaluator) {
-            (Some(c), Evaluator::Closed) => c.map.get(&key).copied(),
-            _ => None,
-        };
-        let node = match cached {
-            Some(i) => cache.as_ref().expect("a hit comes from the cache").nodes[i],
-            None => {
-                let n = self.motion_node(x, len, depth, ranges);
-                if let (Some(c), Evaluator::Closed) = (cache.as_deref_mut(), s.evaluator) {
-                    c.map.insert(key, c.nodes.len());
-                    c.nodes.push(n);
-                }
-                n
-            }
-        };
-        let (q, trig, xd, xdd, jq) = match node.ik {
+        let (node, cached) = self.node(x, len, ta, tb, depth, ranges, cache.as_deref_mut());
+        match node.ik {
             NodeIk::Split => return split(self, w_running, acc, cache),
             NodeIk::Failed { certain } => {
                 acc.kin_fail = Some(acc.kin_fail.unwrap_or(false) || certain);
                 return;
             }
-            NodeIk::Closed {
-                q,
-                trig,
-                xd,
-                xdd,
-                qd,
-                qdd,
-            } => (q, Some(trig), xd, xdd, Some((qd, qdd))),
-            NodeIk::Robot { q, xd, xdd } => (q, None, xd, xdd, None),
-        };
-        let (e0, _, _) = self.e_global;
-        let (w_here, w) = if s.local_constants {
-            let rows = self
-                .constants
-                .m_inv_rows_over(q[1] + sym(e0[1]), q[2] + sym(e0[2]));
-            let wl: [f64; 3] = std::array::from_fn(|i| mul_up(s.d_bar, rows[i]).min(self.w_global[i]));
-            (wl, vmax(*w_running, wl))
-        } else {
-            (self.w_global, self.w_global)
-        };
-        let (eb, edb, ub) = tracking_bounds(&self.error_gains, &w);
-        let (qd, qdd, tau) = match (trig, jq) {
-            (Some(tr), Some((qd, qdd))) => {
-                let (da, dr) = angle_spread(&eb);
-                let qda: [Interval; 3] = std::array::from_fn(|i| qd[i] + sym(edb[i]));
-                let qdda: [Interval; 3] = std::array::from_fn(|i| qdd[i] + sym(ub[i]));
-                (
-                    qd,
-                    qdd,
-                    self.closed
-                        .inverse_dynamics_box(&tr.widened(&da, &dr), &qda, &qdda),
-                )
-            }
-            _ => {
-                let jac = self.arm.jacobian(&q);
-                let qd = solve3(&jac, &xd);
-                let qdd = self.arm.inverse_acceleration(&q, &qd, &xdd);
-                let qa: [Interval; 3] = std::array::from_fn(|i| q[i] + sym(eb[i]));
-                let qda: [Interval; 3] = std::array::from_fn(|i| qd[i] + sym(edb[i]));
-                let qdda: [Interval; 3] = std::array::from_fn(|i| qdd[i] + sym(ub[i]));
-                (qd, qdd, self.arm.inverse_dynamics(&qa, &qda, &qdda))
-            }
-        };
+            NodeIk::Closed { .. } | NodeIk::Robot { .. } => {}
+        }
+        let NodeEval {
+            q,
+            w_here,
+            eb,
+            edb,
+            ub,
+            qd,
+            qdd,
+            tau,
+        } = self.eval_node(&node.ik, Some(w_running));
         acc.evals += 1;
         let tau_max = limits(&self.arm);
         if depth < s.split_depth {
@@ -873,6 +1209,129 @@ impl Checker {
         acc.ed = vmax(acc.ed, edb);
         acc.u = vmax(acc.u, ub);
         acc.q2 = Some(acc.q2.map_or(q[1], |h| h.hull(q[1])));
+    }
+
+    /// The motion-only part of the node on [ta, tb] (whose Taylor cubics are `x`): from the
+    /// `cache` when it holds it, else computed (and stored there, closed form only); also
+    /// the node's index in the cache when it was a hit.
+    #[allow(clippy::too_many_arguments)]
+    fn node(
+        &self,
+        x: &[CubicB; 3],
+        len: Ball,
+        ta: f64,
+        tb: f64,
+        depth: u32,
+        ranges: Option<([Interval; 3], [Interval; 3])>,
+        cache: Option<&mut NodeCache>,
+    ) -> (MotionNode, Option<usize>) {
+        let closed = self.settings.evaluator == Evaluator::Closed;
+        let key = (ta.to_bits(), tb.to_bits());
+        match cache {
+            Some(c) if closed => match c.map.get(&key).copied() {
+                Some(i) => (c.nodes[i], Some(i)),
+                None => {
+                    let n = self.motion_node(x, len, depth, ranges);
+                    c.map.insert(key, c.nodes.len());
+                    c.nodes.push(n);
+                    c.meta.push((tb, depth));
+                    (n, None)
+                }
+            },
+            _ => (self.motion_node(x, len, depth, ranges), None),
+        }
+    }
+
+    /// The local bound d_bar |row_i of M^-1| on |w_i| over the q box `q` widened by the
+    /// global |e| bound (at most the global one).
+    fn w_local(&self, q: &[Interval; 3]) -> [f64; 3] {
+        let (e0, _, _) = self.e_global;
+        let rows = self
+            .constants
+            .m_inv_rows_over(q[1] + sym(e0[1]), q[2] + sym(e0[2]));
+        std::array::from_fn(|i| mul_up(self.settings.d_bar, rows[i]).min(self.w_global[i]))
+    }
+
+    /// A lower bound of the running max of the local |w| bound that any full check of the
+    /// cached motion (with these settings) has reached at time `t0`: the max of the local
+    /// bound over the cached nodes that end by `t0` and lie at or below the split depth with
+    /// their IK proven. Each such node is a leaf of every full check's bisection or inside
+    /// one (whose box, and so whose local bound, is at least the node's), so the max over
+    /// any of them is at most the full check's running max. Zero without local constants.
+    pub(crate) fn w_floor(&self, cache: &NodeCache, t0: f64) -> [f64; 3] {
+        if !self.settings.local_constants {
+            return self.w_global;
+        }
+        let mut w = [0.0f64; 3];
+        for (node, &(tb, depth)) in cache.nodes.iter().zip(&cache.meta) {
+            if let (true, NodeIk::Closed { q, .. } | NodeIk::Robot { q, .. }) =
+                (tb <= t0 && depth >= self.settings.split_depth, node.ik)
+            {
+                w = vmax(w, self.w_local(&q));
+            }
+        }
+        w
+    }
+
+    /// The torque enclosure of a node whose IK succeeded (`ik` is `Closed` or `Robot`), with
+    /// the tracking-error boxes of the local |w| bound: the max of its own and `w_running`,
+    /// the running max over the leaves before it (`None`: its own alone).
+    fn eval_node(&self, ik: &NodeIk, w_running: Option<&[f64; 3]>) -> NodeEval {
+        let s = &self.settings;
+        let (q, trig, xd, xdd, jq) = match *ik {
+            NodeIk::Closed {
+                q,
+                trig,
+                xd,
+                xdd,
+                qd,
+                qdd,
+            } => (q, Some(trig), xd, xdd, Some((qd, qdd))),
+            NodeIk::Robot { q, xd, xdd } => (q, None, xd, xdd, None),
+            NodeIk::Split | NodeIk::Failed { .. } => unreachable!("eval_node needs a proven IK"),
+        };
+        let (w_here, w) = if s.local_constants {
+            let wl = self.w_local(&q);
+            match w_running {
+                Some(run) => (wl, vmax(*run, wl)),
+                None => (wl, wl),
+            }
+        } else {
+            (self.w_global, self.w_global)
+        };
+        let (eb, edb, ub) = tracking_bounds(&self.error_gains, &w);
+        let (qd, qdd, tau) = match (trig, jq) {
+            (Some(tr), Some((qd, qdd))) => {
+                let (da, dr) = angle_spread(&eb);
+                let qda: [Interval; 3] = std::array::from_fn(|i| qd[i] + sym(edb[i]));
+                let qdda: [Interval; 3] = std::array::from_fn(|i| qdd[i] + sym(ub[i]));
+                (
+                    qd,
+                    qdd,
+                    self.closed
+                        .inverse_dynamics_box(&tr.widened(&da, &dr), &qda, &qdda),
+                )
+            }
+            _ => {
+                let jac = self.arm.jacobian(&q);
+                let qd = solve3(&jac, &xd);
+                let qdd = self.arm.inverse_acceleration(&q, &qd, &xdd);
+                let qa: [Interval; 3] = std::array::from_fn(|i| q[i] + sym(eb[i]));
+                let qda: [Interval; 3] = std::array::from_fn(|i| qd[i] + sym(edb[i]));
+                let qdda: [Interval; 3] = std::array::from_fn(|i| qdd[i] + sym(ub[i]));
+                (qd, qdd, self.arm.inverse_dynamics(&qa, &qda, &qdda))
+            }
+        };
+        NodeEval {
+            q,
+            w_here,
+            eb,
+            edb,
+            ub,
+            qd,
+            qdd,
+            tau,
+        }
     }
 
     /// What a node of the bisection tree needs that depends on the motion only (not on the
@@ -934,16 +1393,25 @@ impl Checker {
     /// decide where to split. NaN where IK fails.
     fn nominal_torque(&self, x: &[CubicB; 3], s: f64) -> [f64; 3] {
         let e: [[f64; 3]; 3] = std::array::from_fn(|c| x[c].eval_centre(s));
-        let pos = [e[0][0], e[1][0], e[2][0]];
-        let Ok(q) = self.arm.inverse_kinematics_branch(&pos) else {
+        self.nominal_at(
+            &[e[0][0], e[1][0], e[2][0]],
+            &[e[0][1], e[1][1], e[2][1]],
+            &[e[0][2], e[1][2], e[2][2]],
+        )
+    }
+
+    /// The undisturbed commanded torque (the inverse dynamics) at task position `pos`,
+    /// velocity `vel` and acceleration `acc` (f64); NaN where IK fails.
+    fn nominal_at(&self, pos: &[f64; 3], vel: &[f64; 3], acc: &[f64; 3]) -> [f64; 3] {
+        let Ok(q) = self.arm.inverse_kinematics_branch(pos) else {
             return [f64::NAN; 3];
         };
         let tr = Trig::from_q(&q);
         let cf = &self.closed;
-        let qd = cf.inverse_jacobian(&tr, &[e[0][1], e[1][1], e[2][1]]);
+        let qd = cf.inverse_jacobian(&tr, vel);
         let om = Planar3::absolute_angles(&qd);
         let jd = cf.jdot_qdot(&tr, &om);
-        let qdd = cf.inverse_jacobian(&tr, &std::array::from_fn(|i| e[i][2] - jd[i]));
+        let qdd = cf.inverse_jacobian(&tr, &std::array::from_fn(|i| acc[i] - jd[i]));
         cf.inverse_dynamics(&tr, &qd, &qdd)
     }
 

@@ -91,10 +91,12 @@
 //! would save more, but then a failed attempt's margin is only an upper bound of its
 //! smallest one, which the reports would have to say.)
 
-use crate::check::{BoundKind, Checker, NodeCache, Report, Settings};
+use crate::check::{BoundKind, Checker, FirstFailure, NodeCache, Proof, Report, SCREEN_GUARD, Settings};
 use crate::constants::WorkspaceConstants;
 use crate::error::DeformError;
+use crate::grid::{GridInterval, SuperimposedGrid};
 use crate::lte::{Deformed, Goal, retarget};
+use crate::poly::Ball;
 use crate::select::{EntryMetric, rank_entries};
 use crate::stored::StoredTrajectory;
 use crate::tracking::Gains;
@@ -415,15 +417,25 @@ pub struct Attempt {
     pub motion_time: f64,
     /// t_h over the goal's motion time (1 unless retimed).
     pub stretch: f64,
-    /// Whether the check passed.
+    /// Whether the check passed (always from a full check: every interval proven).
     pub feasible: bool,
-    /// The deciding bound's smallest relative margin ([`Report::deciding_margin`]; minus
-    /// infinity, serialised as null, when the workspace proof failed).
+    /// Whether this was a full check. A failed fallback attempt is an early-exit check
+    /// ([`Checker::prove`]) that stopped at the first failure it found (and a gain-search
+    /// point may stop once it cannot beat the best point, see [`tune_gains`]); then
+    /// `relative_margin`, `binding_joint` and `kinematic_ok` describe that failure only.
+    pub full_check: bool,
+    /// Full check: the deciding bound's smallest relative margin
+    /// ([`Report::deciding_margin`]; minus infinity, serialised as null, when the workspace
+    /// proof failed). Otherwise the margin of the failure found: an upper bound of the
+    /// smallest one.
     pub relative_margin: f64,
-    /// The joint (0-based) of that margin.
+    /// The joint (0-based) of that margin (`None` for a workspace failure found early).
     pub binding_joint: Option<usize>,
-    /// q2 proven inside the workspace on every interval.
+    /// Full check: q2 proven inside the workspace on every interval. Otherwise false only
+    /// when the failure found is the workspace's.
     pub kinematic_ok: bool,
+    /// Where an early-exit check stopped (`None` for a full check).
+    pub first_failure: Option<FirstFailure>,
 }
 
 /// What became of a step.
@@ -445,7 +457,9 @@ pub struct StepRecord {
     pub step: FallbackStep,
     /// Rescued, failed or skipped.
     pub status: StepStatus,
-    /// The passing attempt when rescued, else the one with the largest margin.
+    /// The passing attempt when rescued, else the one with the largest margin (for attempts
+    /// that stopped at a first failure, the margin of that failure, an upper bound of their
+    /// smallest one: so "largest" is among those figures, see [`Attempt::full_check`]).
     pub best: Option<Attempt>,
     /// Every check of the step in the order run (for the gain step: every pattern-search
     /// point).
@@ -504,7 +518,8 @@ impl FallbackOutcome {
     }
 
     /// One line: what passed with which parameters, or that nothing did and each step's
-    /// best margin.
+    /// best margin (marked "at most" when it comes from an attempt that stopped at its first
+    /// failure).
     pub fn summary(&self) -> String {
         let pct = |m: f64| {
             if m.is_finite() {
@@ -534,7 +549,18 @@ impl FallbackOutcome {
                 for st in &self.steps {
                     match (&st.best, st.status) {
                         (_, StepStatus::Skipped) => s += &format!("; {}: skipped", st.step),
-                        (Some(b), _) => s += &format!("; {}: best {}", st.step, pct(b.relative_margin)),
+                        (Some(b), _) if b.full_check => {
+                            s += &format!("; {}: best {}", st.step, pct(b.relative_margin))
+                        }
+                        // an early exit's margin is that of the failure it found: an upper
+                        // bound of the attempt's smallest margin
+                        (Some(b), _) => {
+                            s += &format!(
+                                "; {}: best at most {} (first failure found)",
+                                st.step,
+                                pct(b.relative_margin)
+                            )
+                        }
                         (None, _) => s += &format!("; {}: nothing to try", st.step),
                     }
                 }
@@ -576,8 +602,15 @@ pub struct GainPoint {
     pub objective: f64,
     /// Whether the check passes there.
     pub feasible: bool,
-    /// The joint of the deciding bound's smallest margin.
+    /// The joint of the deciding bound's smallest margin (of the failure found when the
+    /// evaluation stopped early).
     pub binding_joint: Option<usize>,
+    /// Whether the objective is the full check's; false when the evaluation stopped once a
+    /// lower bound of it could not beat the best point (then `objective` is that lower
+    /// bound, above 1: the point is infeasible for certain).
+    pub full_check: bool,
+    /// Where a stopped evaluation found its lower bound.
+    pub first_failure: Option<FirstFailure>,
 }
 
 /// Critically damped gains kv = 2 sqrt(kp).
@@ -619,30 +652,59 @@ pub fn pattern_search(
     tol: f64,
     max_evals: usize,
 ) -> ([f64; 3], f64, usize, f64) {
+    pattern_search_below(|x, _| (f(x), true), x0, lo, hi, step0, tol, max_evals)
+}
+
+/// The memoised evaluation inside [`pattern_search_below`]: (point, what is needed, count).
+type Eval<'a> = dyn FnMut(&[f64; 3], Option<f64>, &mut usize) -> Option<f64> + 'a;
+
+/// [`pattern_search`] with evaluations that may stop early: `f(x, below)` returns
+/// `(v, exact)`. With `below = None` it must return `(f(x), true)`; with `Some(c)` the
+/// search only needs to know whether f(x) < c, and `f` may return `(v, false)` with
+/// c <= v <= f(x) (a lower bound, enough to say "not below c"). Every value the search
+/// moves to or compares against as a reference is exact (a point it revisits with a lower
+/// bound that does not settle the new question is evaluated again, not counted twice), so
+/// the path, the result and the count are those of [`pattern_search`] on the exact f.
+pub fn pattern_search_below(
+    mut f: impl FnMut(&[f64; 3], Option<f64>) -> (f64, bool),
+    x0: [f64; 3],
+    lo: [f64; 3],
+    hi: [f64; 3],
+    step0: f64,
+    tol: f64,
+    max_evals: usize,
+) -> ([f64; 3], f64, usize, f64) {
     let clamp = |x: [f64; 3]| -> [f64; 3] { std::array::from_fn(|i| x[i].clamp(lo[i], hi[i])) };
-    // every value is remembered: sweeps and pattern moves revisit points
-    let mut seen: Vec<([f64; 3], f64)> = Vec::new();
+    // strict decrease beyond rounding: equal values (plateaus of the max) do not count
+    let below = |b: f64| b - 1e-12 * b.abs().max(1e-300);
+    let better = |a: f64, b: f64| a < below(b);
+    // every value is remembered (exact or a lower bound): sweeps and pattern moves revisit
+    // points; `need` is None for an exact value, Some(c) when "is it below c" is enough
+    let mut seen: Vec<([f64; 3], f64, bool)> = Vec::new();
     let mut evals = 0;
-    let mut eval = |x: &[f64; 3], evals: &mut usize| -> Option<f64> {
-        if let Some((_, v)) = seen.iter().find(|(p, _)| p == x) {
-            return Some(*v);
+    let mut eval = |x: &[f64; 3], need: Option<f64>, evals: &mut usize| -> Option<f64> {
+        let settled = |v: f64, exact: bool| exact || need.is_some_and(|c| !(v < c));
+        if let Some(k) = seen.iter().position(|(p, _, _)| p == x) {
+            let (_, v, exact) = seen[k];
+            if settled(v, exact) {
+                return Some(v);
+            }
+            let (v, exact) = f(x, need);
+            debug_assert!(settled(v, exact));
+            seen[k] = (*x, v, exact);
+            return Some(v);
         }
         if *evals >= max_evals {
             return None;
         }
-        let v = f(x);
+        let (v, exact) = f(x, need);
+        debug_assert!(settled(v, exact));
         *evals += 1;
-        seen.push((*x, v));
+        seen.push((*x, v, exact));
         Some(v)
     };
-    // strict decrease beyond rounding: equal values (plateaus of the max) do not count
-    let better = |a: f64, b: f64| a < b - 1e-12 * b.abs().max(1e-300);
     // one exploratory sweep about (x, fx); None when the budget ran out
-    let explore = |x: [f64; 3],
-                   fx: f64,
-                   step: f64,
-                   evals: &mut usize,
-                   eval: &mut dyn FnMut(&[f64; 3], &mut usize) -> Option<f64>| {
+    let explore = |x: [f64; 3], fx: f64, step: f64, evals: &mut usize, eval: &mut Eval<'_>| {
         let (mut x, mut fx) = (x, fx);
         for i in 0..3 {
             for sign in [1.0, -1.0] {
@@ -651,7 +713,9 @@ pub fn pattern_search(
                 if t[i] == x[i] {
                     continue;
                 }
-                let Some(ft) = eval(&t, evals) else {
+                // a trial only has to be compared with fx (exact: the start, an accepted
+                // trial or a pattern point)
+                let Some(ft) = eval(&t, Some(below(fx)), evals) else {
                     return (x, fx, true);
                 };
                 if better(ft, fx) {
@@ -663,7 +727,7 @@ pub fn pattern_search(
         (x, fx, false)
     };
     let mut x = clamp(x0);
-    let mut fx = eval(&x, &mut evals).expect("max_evals >= 1");
+    let mut fx = eval(&x, None, &mut evals).expect("max_evals >= 1");
     let mut step = step0;
     let mut out_of_budget = false;
     while step >= tol && !out_of_budget {
@@ -679,7 +743,7 @@ pub fn pattern_search(
         while !out_of_budget {
             let p = clamp(std::array::from_fn(|i| 2.0 * xc[i] - base[i]));
             (base, fbase) = (xc, fc);
-            let Some(fp) = eval(&p, &mut evals) else {
+            let Some(fp) = eval(&p, None, &mut evals) else {
                 out_of_budget = true;
                 break;
             };
@@ -744,32 +808,91 @@ pub fn tune_gains(
     // every check is of the same motion with other gains: the motion-only part of each
     // node is computed once
     let mut cache = NodeCache::default();
-    let f = |x: &[f64; 3]| -> f64 {
+    // every point's grid is the same (the motion and K do not change)
+    let grid: Vec<GridInterval> = SuperimposedGrid::new(deformed, settings.segments).collect();
+    let rp = deformed.r_powers::<Ball>();
+    // where the best point's objective is largest: screened first at a trial point
+    let mut suspects: Vec<usize> = Vec::new();
+    let f = |x: &[f64; 3], below: Option<f64>| -> (f64, bool) {
         let kp = to_kp(x);
         let s = settings.clone().gains(critically_damped(kp));
-        match Checker::with_constants(arm, s, constants.clone()) {
-            Ok(c) => {
-                c.check_deformed_cached(deformed, &mut report, Some(&mut cache));
-                let v = minimax_objective(&report);
-                trace.push(GainPoint {
-                    kp,
-                    objective: v,
-                    feasible: report.feasible,
-                    binding_joint: report.deciding().binding.map(|b| b.joint),
-                });
-                // the optimum is the best point evaluated (ties: the first)
-                if best.as_ref().is_none_or(|(b, _, _)| v < *b) {
-                    best = Some((v, kp, report.clone()));
-                }
-                v
-            }
+        let c = match Checker::with_constants(arm, s, constants.clone()) {
+            Ok(c) => c,
             Err(e) => {
                 error.get_or_insert(e);
-                f64::INFINITY
+                return (f64::INFINITY, true);
+            }
+        };
+        // The lower-bound cut: when the search only asks "is f below c", a screen of the
+        // best point's worst intervals whose lower bound of the objective is at least c,
+        // at least the best so far (so it cannot be the optimum) and above 1 (so the point
+        // is infeasible for certain) answers it without the full check.
+        if let (Some(cut), Some((b, _, _)), BoundKind::Sound) = (below, &best, settings.bound_kind) {
+            let t = cut.max(*b).max(1.0);
+            let tau_max = arm.tau_max;
+            for &n in &suspects {
+                let floor = c.w_floor(&cache, grid[n].t0);
+                let sc = c.screen_interval(
+                    deformed,
+                    &grid[n],
+                    &rp,
+                    t + 2.0 * SCREEN_GUARD,
+                    floor,
+                    Some(&mut cache),
+                );
+                if sc.kin_fail {
+                    continue;
+                }
+                let rel: [f64; 3] = std::array::from_fn(|i| (tau_max[i] - sc.tau[i]) / tau_max[i]);
+                let j = (0..3).fold(0, |b, i| if rel[i] < rel[b] { i } else { b });
+                let lb = (1.0 - rel[j]) - SCREEN_GUARD;
+                if lb >= t && lb > 1.0 {
+                    trace.push(GainPoint {
+                        kp,
+                        objective: lb,
+                        feasible: false,
+                        binding_joint: Some(j),
+                        full_check: false,
+                        first_failure: Some(FirstFailure {
+                            interval: n,
+                            t0: grid[n].t0,
+                            t1: grid[n].t1,
+                            joint: Some(j),
+                            bound: sc.tau[j],
+                            tau_max: tau_max[j],
+                            relative_margin: rel[j],
+                            screened: true,
+                        }),
+                    });
+                    return (lb, false);
+                }
             }
         }
+        c.check_deformed_cached(deformed, &mut report, Some(&mut cache));
+        let v = minimax_objective(&report);
+        trace.push(GainPoint {
+            kp,
+            objective: v,
+            feasible: report.feasible,
+            binding_joint: report.deciding().binding.map(|b| b.joint),
+            full_check: true,
+            first_failure: None,
+        });
+        // the optimum is the best point evaluated (ties: the first)
+        if best.as_ref().is_none_or(|(b, _, _)| v < *b) {
+            best = Some((v, kp, report.clone()));
+            let mut worst: Vec<(f64, usize)> = report
+                .intervals
+                .iter()
+                .enumerate()
+                .map(|(n, ir)| (ir.relative_margin.iter().fold(f64::INFINITY, |m, r| m.min(*r)), n))
+                .collect();
+            worst.sort_by(|a, b| a.0.total_cmp(&b.0));
+            suspects = worst.into_iter().take(2).map(|(_, n)| n).collect();
+        }
+        (v, true)
     };
-    let (_, _, evals, step) = pattern_search(
+    let (_, _, evals, step) = pattern_search_below(
         f,
         x0,
         lo,
@@ -853,10 +976,16 @@ struct Runner<'a> {
     kinematic_failed: bool,
     certain_workspace: bool,
     checks: usize,
+    /// Where the base check fails worst (fractions of t_h): screened first in every attempt.
+    base_hints: Vec<f64>,
 }
 
 impl Runner<'_> {
-    /// One check of `stored` (library entry `entry`) with these gains, K and stretch of t_h.
+    /// One check of `stored` (library entry `entry`) with these gains, K and stretch of t_h:
+    /// the early-exit check ([`Checker::prove`]) looking first at the instants `hints`
+    /// (fractions of t_h) and then where the base check failed. Only the verdict of a failed
+    /// attempt matters, so it stops at the first failure found; a passing one has proven
+    /// every interval and its report is the full check's.
     fn attempt(
         &mut self,
         entry: usize,
@@ -864,16 +993,30 @@ impl Runner<'_> {
         gains: Gains,
         segments: usize,
         stretch: f64,
+        hints: &[f64],
     ) -> Result<(Attempt, Report), DeformError> {
         let t_h = self.goal.motion_time.expect("resolved") * stretch;
         let goal = self.goal.with_motion_time(t_h);
         let s = self.settings.clone().gains(gains).segments(segments);
         let checker = Checker::with_constants(self.arm, s, self.constants.clone())?;
-        let report = checker.check(stored, &goal)?;
+        let d = checker.retarget(stored, &goal)?;
+        let all: Vec<f64> = hints.iter().chain(&self.base_hints).copied().collect();
+        let mut report = Report::default();
+        let proof = checker.prove(&d, &all, &mut report);
         self.checks += 1;
-        Ok((self.record(entry, &report, gains, segments, stretch), report))
+        let mut a = self.record(entry, &report, gains, segments, stretch);
+        if let Proof::Fails(f) = proof {
+            a.full_check = false;
+            a.feasible = false;
+            a.relative_margin = f.relative_margin;
+            a.binding_joint = f.joint;
+            a.kinematic_ok = f.joint.is_some();
+            a.first_failure = Some(f);
+        }
+        Ok((a, report))
     }
 
+    /// The attempt of a full check's report.
     fn record(&self, entry: usize, report: &Report, gains: Gains, segments: usize, stretch: f64) -> Attempt {
         Attempt {
             entry,
@@ -883,9 +1026,11 @@ impl Runner<'_> {
             motion_time: report.motion_time,
             stretch,
             feasible: report.feasible,
+            full_check: true,
             relative_margin: report.deciding_margin(),
             binding_joint: report.deciding().binding.map(|b| b.joint),
             kinematic_ok: report.kinematic_ok,
+            first_failure: None,
         }
     }
 
@@ -924,9 +1069,11 @@ impl Runner<'_> {
                 motion_time: self.deformed.motion_time(),
                 stretch: 1.0,
                 feasible: p.feasible,
+                full_check: p.full_check,
                 relative_margin: 1.0 - p.objective,
                 binding_joint: p.binding_joint,
                 kinematic_ok: true,
+                first_failure: p.first_failure,
             })
             .collect();
         let best = self.record(self.chosen, &t.report, t.gains, k0, 1.0);
@@ -974,9 +1121,11 @@ impl Runner<'_> {
         let before = self.checks;
         let mut tried = Vec::new();
         let mut k = k0;
+        let mut hints = Vec::new();
         while k < cap {
             k = (2 * k).min(cap);
-            let (a, r) = self.attempt(self.chosen, self.stored, self.gains, k, 1.0)?;
+            let (a, r) = self.attempt(self.chosen, self.stored, self.gains, k, 1.0, &hints)?;
+            hints = failure_hint(&a);
             tried.push(a.clone());
             if a.feasible {
                 return Ok((
@@ -1011,6 +1160,7 @@ impl Runner<'_> {
         let before = self.checks;
         let mut tried = Vec::new();
         let mut notes = Vec::new();
+        let mut hints = Vec::new();
         for i in others {
             let name = &self.entries[i].name;
             // a malformed entry is noted, not fatal: the others may still rescue
@@ -1021,8 +1171,9 @@ impl Runner<'_> {
                     continue;
                 }
             };
-            match self.attempt(i, &stored, self.gains, k0, 1.0) {
+            match self.attempt(i, &stored, self.gains, k0, 1.0, &hints) {
                 Ok((a, r)) => {
+                    hints = failure_hint(&a);
                     tried.push(a.clone());
                     if a.feasible {
                         return Ok((
@@ -1051,9 +1202,11 @@ impl Runner<'_> {
         // would have rescued it)
         let mut lo = 1.0;
         let mut found = None;
+        let mut hints = Vec::new();
         for k in 1..=rs.grid {
             let s = 1.0 + (rs.max_stretch - 1.0) * k as f64 / rs.grid as f64;
-            let (a, r) = self.attempt(self.chosen, self.stored, self.gains, k0, s)?;
+            let (a, r) = self.attempt(self.chosen, self.stored, self.gains, k0, s, &hints)?;
+            hints = failure_hint(&a);
             tried.push(a.clone());
             if a.feasible {
                 found = Some((a, r));
@@ -1067,7 +1220,10 @@ impl Runner<'_> {
         let mut hi = a.stretch;
         while hi - lo > rs.tolerance * lo {
             let mid = 0.5 * (lo + hi);
-            let (m, mr) = self.attempt(self.chosen, self.stored, self.gains, k0, mid)?;
+            let (m, mr) = self.attempt(self.chosen, self.stored, self.gains, k0, mid, &hints)?;
+            if !m.feasible {
+                hints = failure_hint(&m);
+            }
             tried.push(m.clone());
             if m.feasible {
                 hi = mid;
@@ -1085,6 +1241,39 @@ impl Runner<'_> {
         rec.best = Some(a.clone());
         Ok((rec, Some((a, r))))
     }
+}
+
+/// Where an early-exit attempt failed, as a fraction of its motion time (for the next
+/// attempt of the same step to look there first); nothing for a full check.
+fn failure_hint(a: &Attempt) -> Vec<f64> {
+    a.first_failure
+        .iter()
+        .map(|f| 0.5 * (f.t0 + f.t1) / a.motion_time)
+        .collect()
+}
+
+/// The midpoints (fractions of t_h) of the `n` intervals of a full report with the smallest
+/// relative margin of the deciding bound, among those that fail it.
+fn worst_fractions(report: &Report, n: usize) -> Vec<f64> {
+    let t_h = report.motion_time;
+    let mut bad: Vec<(f64, f64)> = report
+        .intervals
+        .iter()
+        .filter_map(|ir| {
+            let m = match report.decided_by {
+                BoundKind::Sound => ir.relative_margin.iter().fold(f64::INFINITY, |m, r| m.min(*r)),
+                BoundKind::Paper => f64::NEG_INFINITY,
+            };
+            let m = if !ir.kinematic_ok || m.is_nan() {
+                f64::NEG_INFINITY
+            } else {
+                m
+            };
+            (m < 0.0).then_some((m, 0.5 * (ir.t0 + ir.t1) / t_h))
+        })
+        .collect();
+    bad.sort_by(|a, b| a.0.total_cmp(&b.0));
+    bad.into_iter().take(n).map(|(_, f)| f).collect()
 }
 
 /// A step's record from its attempts: rescued by the first passing one, else failed with the
@@ -1172,8 +1361,15 @@ pub fn run_fallbacks(
         kinematic_failed: false,
         certain_workspace: false,
         checks: 0,
+        base_hints: Vec::new(),
     };
-    let (base, base_report) = run.attempt(chosen, &stored, settings.gains, settings.segments, 1.0)?;
+    // the base query is a full check: its report is printed, and its failing intervals are
+    // where the attempts of every step look first
+    let base_report =
+        Checker::with_constants(arm, settings.clone(), run.constants.clone())?.check(&stored, &resolved)?;
+    run.checks += 1;
+    let base = run.record(chosen, &base_report, settings.gains, settings.segments, 1.0);
+    run.base_hints = worst_fractions(&base_report, 2);
     let mut out = FallbackOutcome {
         feasible: base.feasible,
         goal: resolved,
@@ -1262,6 +1458,34 @@ mod tests {
         }
         eprintln!("pattern search {fx:.6} at {x:?} in {evals} evaluations (step {step:.1e}); grid {grid:.6}");
         assert!(fx <= grid + 1e-4, "{fx} vs {grid}");
+    }
+
+    /// The cut version follows the exact search when every cut returns the loosest lower
+    /// bound it may (the threshold itself), and its exact points are the exact values.
+    #[test]
+    fn pattern_search_below_follows_the_exact_search_with_the_loosest_cuts() {
+        let f =
+            |x: &[f64; 3]| (x[0] - 0.3).abs() + 2.0 * (x[1] + 0.7).powi(2) + (x[2] * x[0]).abs() + 0.1 * x[2];
+        let (lo, hi) = ([-2.0; 3], [2.0; 3]);
+        let exact = pattern_search(f, [1.0, 1.0, 1.0], lo, hi, 1.0, 1e-4, 300);
+        let mut cuts = 0;
+        let cut = pattern_search_below(
+            |x, below| match below {
+                Some(c) if f(x) >= c => {
+                    cuts += 1;
+                    (c, false)
+                }
+                _ => (f(x), true),
+            },
+            [1.0, 1.0, 1.0],
+            lo,
+            hi,
+            1.0,
+            1e-4,
+            300,
+        );
+        assert_eq!(exact, cut);
+        assert!(cuts > 10, "{cuts}");
     }
 
     #[test]

@@ -11,7 +11,9 @@
 //! * [`superimposed_grid`] — the grid of Fig. 3.
 //! * [`WorkspaceConstants`] — sound global constants (14), (15), (35), cached per robot.
 //! * [`Checker`] — one query: deformation, bounds (16)-(21), tracking error (22)-(33),
-//!   torque (34)/(36) per interval, and the [`Verdict`] in a serialisable [`Report`].
+//!   torque (34)/(36) per interval, and the [`Verdict`] in a serialisable [`Report`];
+//!   [`Checker::prove`] answers only "certified feasible?" and stops at the first failure
+//!   it finds (the fallbacks' failed attempts).
 //! * [`nearest_entry`] / [`rank_entries`] — which entry to deform.
 //! * [`run_fallbacks`] — when the check fails: gain tuning (37), more segments, another
 //!   stored trajectory, then (only when allowed) retiming; the [`FallbackOutcome`] says what
@@ -78,15 +80,15 @@ pub mod stored;
 pub mod tracking;
 
 pub use check::{
-    Binding, BoundKind, Checker, Evaluator, IntervalReport, KindVerdict, Report, Settings, TrackingReport,
-    Verdict,
+    Binding, BoundKind, Checker, Evaluator, FirstFailure, IntervalReport, KindVerdict, Proof, Report,
+    SCREEN_GUARD, Settings, TrackingReport, Verdict,
 };
 pub use constants::{SampledConstants, WorkspaceConstants, inverse3};
 pub use error::{Boundary, DeformError};
 pub use fallback::{
     Attempt, FallbackOutcome, FallbackPlan, FallbackStep, GainPoint, GainSearch, GainTuning, Peak, PlanError,
     RetimeSearch, StepRecord, StepStatus, critically_damped, minimax_objective, pattern_search,
-    run_fallbacks, tune_gains, undisturbed_peak,
+    pattern_search_below, run_fallbacks, tune_gains, undisturbed_peak,
 };
 pub use grid::{GridInterval, SuperimposedGrid, superimposed_grid};
 pub use ik::task_box_ik;

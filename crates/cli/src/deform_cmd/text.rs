@@ -313,20 +313,20 @@ pub fn render(q: &Query, extra: &str) -> String {
     s
 }
 
-/// The fallback lines of the text output: each step as it ran, then the outcome.
+/// The fallback lines of the text output: each step as it ran, then the outcome. A step's
+/// best attempt is a full check's margin, or (a failed early-exit check) the first failure
+/// it found, which is not the smallest margin.
 pub fn fallback_lines(f: &deform::fallback::FallbackOutcome) -> String {
     let mut s = String::from("\nfallbacks (the base check failed):\n");
     for st in &f.steps {
         let best = st.best.as_ref().map_or("nothing to try".to_string(), |b| {
+            let what = match (&b.first_failure, b.full_check) {
+                (Some(ff), false) => attempt_failure(ff),
+                _ => format!("best margin {:+.2} %", 100.0 * b.relative_margin),
+            };
             format!(
-                "best margin {:+.2} % (entry {}, K = {}, kp = [{:.0}, {:.0}, {:.0}], t_h = {:.4} s)",
-                100.0 * b.relative_margin,
-                b.entry,
-                b.segments,
-                b.gains.kp[0],
-                b.gains.kp[1],
-                b.gains.kp[2],
-                b.motion_time
+                "{what} (entry {}, K = {}, kp = [{:.0}, {:.0}, {:.0}], t_h = {:.4} s)",
+                b.entry, b.segments, b.gains.kp[0], b.gains.kp[1], b.gains.kp[2], b.motion_time
             )
         });
         let _ = writeln!(
@@ -342,4 +342,22 @@ pub fn fallback_lines(f: &deform::fallback::FallbackOutcome) -> String {
     }
     let _ = writeln!(s, "fallback: {}", f.summary());
     s
+}
+
+/// Where an early-exit check stopped, e.g. `fails: interval 12, joint 3, bound 1.62 > 1.50
+/// N m (first failure found; not a full check)`.
+fn attempt_failure(f: &deform::FirstFailure) -> String {
+    let what = match f.joint {
+        Some(j) => format!(
+            "{}, bound {} > {} N m",
+            joint(j),
+            fmt_num(f.bound, 4),
+            fmt_num(f.tau_max, 4)
+        ),
+        None => "q2 not proven in the workspace".to_string(),
+    };
+    format!(
+        "fails: interval {} [{:.4}, {:.4}] s, {what} (first failure found; not a full check)",
+        f.interval, f.t0, f.t1
+    )
 }
