@@ -5,7 +5,8 @@
 //! limit, so gains and segments are skipped) and the base check alone, for scale.
 //!
 //! On the shipped library (`trajectories/planar3.lib`) when it exists, else on the CLI
-//! tests' two entries (solved at start-up, a few seconds).
+//! tests' two entries (solved at start-up, a few seconds). `examples/fallback_worst.rs` runs
+//! the same worst case once, for callgrind.
 
 #[path = "../tests/fixture/mod.rs"]
 mod fixture;

@@ -1244,6 +1244,7 @@ impl Checker {
 
     /// The local bound d_bar |row_i of M^-1| on |w_i| over the q box `q` widened by the
     /// global |e| bound (at most the global one).
+    #[inline(always)]
     fn w_local(&self, q: &[Interval; 3]) -> [f64; 3] {
         let (e0, _, _) = self.e_global;
         let rows = self
@@ -1276,6 +1277,9 @@ impl Checker {
     /// The torque enclosure of a node whose IK succeeded (`ik` is `Closed` or `Robot`), with
     /// the tracking-error boxes of the local |w| bound: the max of its own and `w_running`,
     /// the running max over the leaves before it (`None`: its own alone).
+    // inlined, as w_local and nominal_at: as calls they cost the plain query 0.6 % more
+    // instructions
+    #[inline(always)]
     fn eval_node(&self, ik: &NodeIk, w_running: Option<&[f64; 3]>) -> NodeEval {
         let s = &self.settings;
         let (q, trig, xd, xdd, jq) = match *ik {
@@ -1402,6 +1406,7 @@ impl Checker {
 
     /// The undisturbed commanded torque (the inverse dynamics) at task position `pos`,
     /// velocity `vel` and acceleration `acc` (f64); NaN where IK fails.
+    #[inline(always)]
     fn nominal_at(&self, pos: &[f64; 3], vel: &[f64; 3], acc: &[f64; 3]) -> [f64; 3] {
         let Ok(q) = self.arm.inverse_kinematics_branch(pos) else {
             return [f64::NAN; 3];

@@ -70,26 +70,43 @@
 //!   robot, never feasible) at kp = (3256, 3080, 3364), interior in kp_1 and kp_2, in 52
 //!   checks; the 7^3 grid's best is 1294827.0.
 //!
+//! # Early exit: failed attempts stop at their first failure
+//!
+//! Only the verdict of an attempt matters until one passes, so every attempt after the base
+//! check is an early-exit check ([`Checker::prove`]): it screens the intervals where the
+//! previous attempt of the step (and the base check) failed, then the two with the largest
+//! undisturbed torque at their midpoint, with a lower bound of the full check's bound
+//! (a "fails" it finds there is one of the full check), and then checks the grid in time
+//! order up to its first failing interval. An attempt that passes has proven every interval
+//! in that pass, and its report is the full check's, bit for bit: a "feasible" never comes
+//! from anything else. A failed attempt therefore knows only where it failed
+//! ([`Attempt::first_failure`], [`Attempt::full_check`] false): its margin is that
+//! failure's, an upper bound of its smallest one. The base check and the accepted attempt
+//! are full checks.
+//!
+//! The gain search needs the objective max_{n,i} tau_i,bound / tau_max,i of (37) at the
+//! points it moves to, but of a trial point only whether it beats the current one: a screen
+//! of the best point's worst intervals gives a lower bound of the trial's objective, and
+//! when that is at least the point to beat, at least the best so far and above 1, the trial
+//! is settled without the full check ([`pattern_search_below`]; same path, same optimum).
+//!
 //! # Cost
 //!
 //! A check of the paper's N = 40 trajectory at K = 16 costs about 0.2 ms on a quiet core
 //! (release), several times more for the large deformations that fail (more bisection). The
 //! gain step spends about 16 checks under the sound bound (about 50 under the paper's), the
-//! segments step four (K = 32 ... 256, about 12 K = 16 equivalents), each other entry one,
-//! the retiming scan [`RetimeSearch::grid`] plus about nine for the bisection.
-//! `benches/fallback.rs` measures the worst case, the `shipped-none` scenario (every step
-//! tried, none passes, nothing pruned): 37 checks, a failing check ~0.6 ms (336 interval
-//! evaluations on 48 intervals). On the shared 2-core machine (load 2-3) the median is
-//! 34 ms wall (37 ms CPU per run; the base check alone 0.59 ms), 282 M instructions
-//! (callgrind); before the lean interval arithmetic and the gain search's node cache (which
-//! re-checks one motion with other gains and so keeps each node's IK, J^-1, rates and
-//! nominal torque) 39-49 ms and 454 M, the gain step alone going from 126 M to 42 M. The rest
-//! is the segments step (K up to 256), the other entries and the retiming scan, about 8-10 ms
-//! each. That is still about seven times a 5 ms budget; the knobs are [`FallbackPlan`]'s caps
-//! (gain tolerance, `max_segments`, `max_entries`, the retiming grid) and the plan's steps,
-//! and the cost of one check. (Stopping a failing check at its first interval over a limit
-//! would save more, but then a failed attempt's margin is only an upper bound of its
-//! smallest one, which the reports would have to say.)
+//! segments step four (K = 32 ... 256), each other entry one, the retiming scan
+//! [`RetimeSearch::grid`] plus about nine for the bisection. `benches/fallback.rs` measures
+//! the worst case, the `shipped-none` scenario (every step tried, none passes, nothing
+//! pruned): 37 checks. With the early exit the whole run takes 3.8-4.8 ms median
+//! (29.1 M instructions, callgrind, `examples/fallback_worst.rs`), of which the base check
+//! (a full one, 336 interval evaluations on 48 intervals) is about 0.7 ms and the gain
+//! search about 56 % of the instructions (its exact points: the start and each
+//! improvement, and the trials a screen cannot settle); a failed attempt of the other steps
+//! stops after one to a few interval evaluations (its failures lie at the end of the motion,
+//! where the goal's end velocity is: a check in time order would find them last). Before:
+//! 36-43 ms median and 283 M instructions, every attempt a full check (the segments
+//! step, the other entries and the retiming scan about 8-10 ms each).
 
 use crate::check::{BoundKind, Checker, FirstFailure, NodeCache, Proof, Report, SCREEN_GUARD, Settings};
 use crate::constants::WorkspaceConstants;
