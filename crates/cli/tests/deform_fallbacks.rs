@@ -21,6 +21,27 @@ fn num_list(v: &toml::Value) -> String {
         .join(",")
 }
 
+/// A shipped scenario's query as `deform` flags: the shipped library and robot, its goal,
+/// motion time, disturbance, start when it has one, and --allow-retime when it allows it.
+fn query_args(s: &toml::Value) -> Vec<String> {
+    let mut args = vec![
+        "--library".to_string(),
+        root().join("trajectories/planar3.lib").display().to_string(),
+        "--robot".to_string(),
+        root().join("configs/planar3.toml").display().to_string(),
+        format!("--goal={}", num_list(&s["goal"])),
+        format!("--time={}", s["t_h"].as_float().unwrap()),
+        format!("--disturbance={}", s["d_bar"].as_float().unwrap()),
+    ];
+    if let Some(st) = s.get("start") {
+        args.push(format!("--start={}", num_list(st)));
+    }
+    if s["allow_retime"].as_bool().unwrap() {
+        args.push("--allow-retime".into());
+    }
+    args
+}
+
 #[test]
 fn every_shipped_scenario_ends_with_its_verdict_and_step() {
     let text = std::fs::read_to_string(root().join("configs/scenarios.toml")).unwrap();
@@ -39,21 +60,7 @@ fn every_shipped_scenario_ends_with_its_verdict_and_step() {
     }
     for s in shipped {
         let name = s["name"].as_str().unwrap();
-        let mut args = vec![
-            "--library".to_string(),
-            root().join("trajectories/planar3.lib").display().to_string(),
-            "--robot".to_string(),
-            root().join("configs/planar3.toml").display().to_string(),
-            format!("--goal={}", num_list(&s["goal"])),
-            format!("--time={}", s["t_h"].as_float().unwrap()),
-            format!("--disturbance={}", s["d_bar"].as_float().unwrap()),
-        ];
-        if let Some(st) = s.get("start") {
-            args.push(format!("--start={}", num_list(st)));
-        }
-        if s["allow_retime"].as_bool().unwrap() {
-            args.push("--allow-retime".into());
-        }
+        let args = query_args(s);
         let out = Command::new(env!("CARGO_BIN_EXE_deform"))
             .args(&args)
             .output()
@@ -89,18 +96,7 @@ fn scenario_args(name: &str, json: bool) -> Vec<String> {
         .iter()
         .find(|s| s["name"].as_str() == Some(name))
         .unwrap_or_else(|| panic!("no scenario `{name}`"));
-    let mut args = vec![
-        "--library".to_string(),
-        root().join("trajectories/planar3.lib").display().to_string(),
-        "--robot".to_string(),
-        root().join("configs/planar3.toml").display().to_string(),
-        format!("--goal={}", num_list(&s["goal"])),
-        format!("--time={}", s["t_h"].as_float().unwrap()),
-        format!("--disturbance={}", s["d_bar"].as_float().unwrap()),
-    ];
-    if s["allow_retime"].as_bool().unwrap() {
-        args.push("--allow-retime".into());
-    }
+    let mut args = query_args(s);
     if json {
         args.push("--json".into());
     }
