@@ -191,3 +191,17 @@ fn entries_and_output_files_that_do_not_exist() {
         "nothing may be written on bad input"
     );
 }
+
+#[test]
+fn split_depth_and_tolerance_out_of_range() {
+    for d in ["9", "-1", "x", "2.5"] {
+        bad(&[GOAL, "--split-depth", d], &["--split-depth", "0..=8"]);
+    }
+    for t in ["0", "-0.1"] {
+        bad(&[GOAL, "--split-tolerance", t], &["--split-tolerance", "> 0"]);
+    }
+    bad(
+        &[GOAL, "--split-tolerance", "nan"],
+        &["--split-tolerance", "finite"],
+    );
+}

@@ -237,3 +237,45 @@ fn a_motion_that_leaves_the_workspace_is_infeasible_not_an_error() {
     assert_eq!(doc["kinematic_ok"], false);
     assert!(doc["simulation"]["skipped"].is_string());
 }
+
+/// A plain-effort retarget from the soundness campaign (seed 1) that the default split depth
+/// calls infeasible: the enclosure is loose where the motion changes fast. The verdict says so
+/// on stderr, and --split-depth 4 proves it feasible (a closed-loop simulation of the same
+/// query, at depth 4, stays below the bound: `--simulate` exits 0).
+#[test]
+fn a_deeper_split_proves_what_the_default_split_cannot() {
+    if baked_fixture() {
+        return; // the entry is the shipped library's
+    }
+    let q = [
+        "--entry",
+        "around-paper/tf=1.25/effort/dx=-0.05/dy=+0.05/vs=0.5",
+        "--goal=-0.213053,0.514512,0.825125,-0.200918,0.128607,0.124302",
+        "--time",
+        "1.25",
+        "--fallbacks",
+        "none",
+    ];
+    let (out, err) = run_on_library(&q, 3);
+    assert!(last_line(&out).starts_with("verdict: INFEASIBLE (sound"), "{out}");
+    assert!(out.contains("split depth 2 (tolerance 0.050 tau_max)"), "{out}");
+    assert!(err.contains("hint:") && err.contains("--split-depth 4"), "{err}");
+    let deep: Vec<&str> = q
+        .iter()
+        .copied()
+        .chain(["--split-depth", "4", "--json"])
+        .collect();
+    let (doc, err) = run_on_library(&deep, 0);
+    assert!(!err.contains("hint:"), "{err}");
+    let doc: serde_json::Value = serde_json::from_str(&doc).unwrap();
+    assert_eq!(doc["query"]["split_depth"], 4);
+    assert_eq!(doc["query"]["split_tolerance"], 0.05);
+    assert_eq!(doc["verdict"], "Feasible", "{}", doc["verdict"]);
+    let sim: Vec<&str> = q
+        .iter()
+        .copied()
+        .chain(["--split-depth", "4", "--simulate"])
+        .collect();
+    let (out, _) = run_on_library(&sim, 0);
+    assert!(out.contains("violations: 0 "), "{out}");
+}

@@ -70,6 +70,20 @@ pub struct DeformArgs {
     /// more segments give tighter bounds.
     #[arg(long, value_name = "K", default_value = "16", allow_hyphen_values = true)]
     pub segments: String,
+    /// Largest bisection depth of a grid interval for the sound torque bound (0..=8): deeper
+    /// gives tighter bounds at up to 2^depth interval evaluations per interval. Where a plain
+    /// effort motion is called infeasible at the default, depth 4 often proves it feasible.
+    #[arg(long, value_name = "N", default_value = "2", allow_hyphen_values = true)]
+    pub split_depth: String,
+    /// Bisect an interval while its torque enclosure exceeds the undisturbed torque at its
+    /// midpoint by more than this fraction of tau_max (> 0): smaller splits more.
+    #[arg(
+        long,
+        value_name = "FRACTION",
+        default_value = "0.05",
+        allow_hyphen_values = true
+    )]
+    pub split_tolerance: String,
     /// PD position gains kp1,kp2,kp3 (1/s^2, each > 0).
     #[arg(
         long,

@@ -11,6 +11,9 @@ use std::path::{Path, PathBuf};
 
 /// Largest K accepted (the deform crate's own limit).
 pub const MAX_SEGMENTS: usize = 1 << 16;
+/// Largest `--split-depth`: 2^8 evaluations per grid interval keep a query well under a
+/// second at the default K.
+pub const MAX_SPLIT_DEPTH: u32 = 8;
 /// Largest number of rows --emit writes (a guard against a mistyped --rate filling the disk).
 pub const MAX_EMIT_ROWS: f64 = 10_000_000.0;
 
@@ -136,6 +139,22 @@ impl DeformConfig {
                 )));
             }
         };
+        let split_depth: u32 = match a.split_depth.trim().parse::<i64>() {
+            Ok(d) if (0..=MAX_SPLIT_DEPTH as i64).contains(&d) => d as u32,
+            _ => {
+                return Err(CliError::input(format!(
+                    "--split-depth {}: give a whole number in 0..={MAX_SPLIT_DEPTH}, e.g. --split-depth 4",
+                    a.split_depth
+                )));
+            }
+        };
+        let split_tolerance = parse_number("--split-tolerance", &a.split_tolerance)?;
+        if !(split_tolerance > 0.0) {
+            return Err(CliError::input(format!(
+                "--split-tolerance {}: a fraction of tau_max must be > 0; give e.g. --split-tolerance 0.01",
+                a.split_tolerance
+            )));
+        }
         let kp = parse_gains("--kp", &a.kp)?;
         let kv = parse_gains("--kv", &a.kv)?;
         let d_bar = parse_number("--disturbance", &a.disturbance)?;
@@ -200,7 +219,8 @@ impl DeformConfig {
             .segments(segments)
             .gains(Gains { kp, kv })
             .d_bar(d_bar)
-            .bound_kind(bound_kind);
+            .bound_kind(bound_kind)
+            .split(split_depth, split_tolerance);
         let fallbacks = deform::fallback::FallbackPlan::from_cli(a.fallbacks.as_deref(), a.allow_retime)
             .map_err(|e| CliError::input(format!("--fallbacks: {e}")))?;
         Ok(Self {

@@ -24,6 +24,10 @@ use args::DeformArgs;
 use config::DeformConfig;
 use deform::JointSampler;
 
+/// The split depth the infeasibility hint suggests (the campaign's: it proved every default
+/// "infeasible" of its study feasible, at ~12x the evaluations).
+const HINT_SPLIT_DEPTH: u32 = 4;
+
 /// Runs `deform` and returns its exit code.
 pub fn run(args: &DeformArgs) -> Result<i32, CliError> {
     let cfg = DeformConfig::from_args(args)?;
@@ -105,6 +109,19 @@ pub fn run(args: &DeformArgs) -> Result<i32, CliError> {
         None => None,
     };
 
+    // An enclosure's looseness is the likeliest cause of a sound "no" on a fast motion, and
+    // the remedy is the user's to afford: say so (on stderr, the verdict stays last on stdout).
+    if !feasible
+        && matches!(q.report.verdict, deform::Verdict::TorqueLimit { .. })
+        && q.report.decided_by == deform::BoundKind::Sound
+        && cfg.settings.split_depth < HINT_SPLIT_DEPTH
+    {
+        notes.push(format!(
+            "deform: hint: the sound bound encloses the torque over whole intervals; --split-depth {HINT_SPLIT_DEPTH} \
+             bisects them deeper (tighter, up to {}x the evaluations) and may prove this motion feasible",
+            1u32 << (HINT_SPLIT_DEPTH - cfg.settings.split_depth)
+        ));
+    }
     let violations = simulation.as_ref().map_or(0, |s| s.violations.len());
     let code = if violations > 0 {
         EXIT_INTERNAL

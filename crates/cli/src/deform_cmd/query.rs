@@ -64,6 +64,10 @@ pub struct QueryInfo {
     pub motion_time: f64,
     /// K.
     pub segments: usize,
+    /// Largest bisection depth of a grid interval for the sound bound.
+    pub split_depth: u32,
+    /// Bisection tolerance, a fraction of tau_max.
+    pub split_tolerance: f64,
     /// PD gains.
     pub gains: deform::Gains,
     /// d_bar (N m).
@@ -327,6 +331,8 @@ pub fn run_query(cfg: &DeformConfig) -> Result<Query, CliError> {
             start_given: cfg.start.is_some(),
             motion_time: t_h,
             segments: k,
+            split_depth: cfg.settings.split_depth,
+            split_tolerance: cfg.settings.split_tolerance,
             gains: cfg.settings.gains,
             d_bar: cfg.settings.d_bar,
             bound: cfg.settings.bound_kind,

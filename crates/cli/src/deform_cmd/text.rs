@@ -166,8 +166,13 @@ pub fn header_text(h: &Header) -> String {
     );
     let _ = writeln!(
         s,
-        "grid: {} intervals = {} optimal nodes ({} intervals) + K = {} deformation segments",
-        g.intervals, g.optimal_nodes, g.optimal_intervals, g.segments
+        "grid: {} intervals = {} optimal nodes ({} intervals) + K = {} deformation segments; split depth {} (tolerance {} tau_max)",
+        g.intervals,
+        g.optimal_nodes,
+        g.optimal_intervals,
+        g.segments,
+        q.split_depth,
+        fmt_num(q.split_tolerance, 3)
     );
     let _ = writeln!(
         s,
