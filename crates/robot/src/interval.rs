@@ -163,6 +163,26 @@ fn max(a: f64, b: f64) -> f64 {
     if a > b { a } else { b }
 }
 
+/// Range of sin (`max_at = 1`) or cos (`max_at = 0`) over [a, b] from its end values fa, fb
+/// and the n quarter turns k pi/2 from k_lo that [a, b] may hold: the function has its
+/// maxima at k = max_at mod 4, its minima at k = max_at + 2 mod 4, and is monotone between
+/// consecutive multiples of pi/2; end values are widened by the libm margin, clamped to [-1, 1].
+#[inline(always)]
+fn trig_range(fa: f64, fb: f64, max_at: i64, k_lo: i64, n: i64) -> Interval {
+    let has = |r: i64| n > 0 && (r - k_lo).rem_euclid(4) < n;
+    let lo = if has(max_at + 2) {
+        -1.0
+    } else {
+        max(tdn(min(fa, fb)), -1.0)
+    };
+    let hi = if has(max_at) {
+        1.0
+    } else {
+        min(tup(max(fa, fb)), 1.0)
+    };
+    Interval { lo, hi }
+}
+
 /// A lower bound on `x * 2 / pi`, the position of `x` in quarter turns.
 #[inline(always)]
 fn quarter_turns_lb(x: f64) -> f64 {
@@ -391,72 +411,44 @@ impl Interval {
     /// range reduction and the libm calls (one `sincos` per end instead of a `sin` and a `cos`).
     #[inline]
     pub fn sin_cos(self) -> (Interval, Interval) {
-        const FULL: Interval = Interval { lo: -1.0, hi: 1.0 };
-        if self.is_entire() {
-            return (Interval::ENTIRE, Interval::ENTIRE);
+        match self.quarter_turns() {
+            Err(both) => (both, both),
+            Ok((k_lo, n)) => {
+                let (sa, ca) = self.lo.sin_cos();
+                let (sb, cb) = self.hi.sin_cos();
+                (trig_range(sa, sb, 1, k_lo, n), trig_range(ca, cb, 0, k_lo, n))
+            }
         }
-        let (a, b) = (self.lo, self.hi);
-        if !(a.abs() <= TRIG_MAX_ARG && b.abs() <= TRIG_MAX_ARG) {
-            return (FULL, FULL);
-        }
-        let k_lo = ceil_i64(quarter_turns_lb(a));
-        let k_hi = floor_i64(quarter_turns_ub(b));
-        let n = k_hi - k_lo + 1;
-        if n >= 4 {
-            return (FULL, FULL);
-        }
-        let (sa, ca) = a.sin_cos();
-        let (sb, cb) = b.sin_cos();
-        let has = |r: i64| n > 0 && (r - k_lo).rem_euclid(4) < n;
-        let range = |fa: f64, fb: f64, max_at: i64| {
-            let lo = if has(max_at + 2) {
-                -1.0
-            } else {
-                max(tdn(min(fa, fb)), -1.0)
-            };
-            let hi = if has(max_at) {
-                1.0
-            } else {
-                min(tup(max(fa, fb)), 1.0)
-            };
-            Interval { lo, hi }
-        };
-        (range(sa, sb, 1), range(ca, cb, 0))
     }
 
-    /// Range of `f` = sin (`max_at = 1`) or cos (`max_at = 0`) over the interval: `f` has
-    /// its maxima at k pi/2 with k = max_at mod 4, its minima at k = max_at + 2 mod 4, and
-    /// is monotone between consecutive multiples of pi/2.
+    /// Range of `f` = sin (`max_at = 1`) or cos (`max_at = 0`) over the interval (see
+    /// [`trig_range`]).
     #[inline(always)]
     fn trig(self, f: fn(f64) -> f64, max_at: i64) -> Interval {
+        match self.quarter_turns() {
+            Err(both) => both,
+            Ok((k_lo, n)) => trig_range(f(self.lo), f(self.hi), max_at, k_lo, n),
+        }
+    }
+
+    /// The range reduction shared by sin and cos: `Ok((k_lo, n))` when the multiples k pi/2
+    /// inside the interval are among the n (< 4) integers from k_lo (maybe a few more), else
+    /// the range both functions have: entire for an entire argument, [-1, 1] for one too wide
+    /// or too large to reduce.
+    #[inline(always)]
+    fn quarter_turns(self) -> Result<(i64, i64), Interval> {
         const FULL: Interval = Interval { lo: -1.0, hi: 1.0 };
         if self.is_entire() {
-            return Interval::ENTIRE;
+            return Err(Interval::ENTIRE);
         }
         let (a, b) = (self.lo, self.hi);
         if !(a.abs() <= TRIG_MAX_ARG && b.abs() <= TRIG_MAX_ARG) {
-            return FULL;
+            return Err(FULL);
         }
-        // Every integer k with k pi/2 in [a, b] lies in [k_lo, k_hi] (maybe a few more).
         let k_lo = ceil_i64(quarter_turns_lb(a));
         let k_hi = floor_i64(quarter_turns_ub(b));
         let n = k_hi - k_lo + 1;
-        if n >= 4 {
-            return FULL;
-        }
-        let has = |r: i64| n > 0 && (r - k_lo).rem_euclid(4) < n;
-        let (fa, fb) = (f(a), f(b));
-        let lo = if has(max_at + 2) {
-            -1.0
-        } else {
-            max(tdn(min(fa, fb)), -1.0)
-        };
-        let hi = if has(max_at) {
-            1.0
-        } else {
-            min(tup(max(fa, fb)), 1.0)
-        };
-        Interval { lo, hi }
+        if n >= 4 { Err(FULL) } else { Ok((k_lo, n)) }
     }
 
     /// Hyperbolic tangent (increasing), widened by the libm margin, clamped to [-1, 1].
