@@ -30,7 +30,7 @@ fn nums(v: &Value) -> Vec<f64> {
 fn panda_prints_its_joints_limits_and_matrices_at_q() {
     let (so, se) = run_ok(&["robot", "--robot", &robots("panda.toml"), "--q", PANDA_Q], 0);
     assert!(se.is_empty(), "{se}");
-    assert!(so.contains("7 joints from panda_link0 to panda_hand_tcp"), "{so}");
+    assert!(so.contains("7 joints from panda_link0 to panda_hand"), "{so}");
     let j4 = so
         .lines()
         .find(|l| l.starts_with("panda_joint4"))
@@ -182,10 +182,10 @@ fn wrong_q_limits_x_and_bad_files_exit_2_on_one_line() {
         "tip.toml",
         &text
             .replace(
-                "urdf = \"panda/panda.urdf\"",
-                &format!("urdf = \"{}\"", robots("panda/panda.urdf")),
+                "urdf = \"panda_description/urdf/panda.urdf\"",
+                &format!("urdf = \"{}\"", robots("panda_description/urdf/panda.urdf")),
             )
-            .replace("tip = \"panda_hand_tcp\"", "tip = \"gripper\""),
+            .replace("tip = \"panda_hand\"", "tip = \"gripper\""),
     );
     refused(
         &["robot", "--robot", tip.to_str().unwrap()],

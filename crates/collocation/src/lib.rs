@@ -23,11 +23,13 @@
 #![allow(clippy::needless_range_loop)]
 
 mod jet;
+pub mod joint;
 mod nlp;
 mod point;
 mod problem;
 mod solution;
 
+pub use joint::{JointProblem, JointState, JointTrajectory};
 pub use nlp::Collocation;
 pub use problem::{BoundaryState, CostKind, DEFAULT_INTERVALS, FREE_TF_FACTORS, OcpProblem, ProblemError};
 pub use solution::{OcpSolution, Residuals, SolveError, Trajectory, solve_ocp};

@@ -94,6 +94,16 @@ pub enum ProblemError {
     /// The time weight must be finite (and >= 0 to make sense as a cost).
     #[error("time weight w = {0} must be finite and >= 0")]
     BadTimeWeight(f64),
+    /// A joint-space boundary state has the wrong number of joints.
+    #[error("the {which} state has {found} joints, the robot {dof}; give q and qdot for every joint")]
+    WrongDof {
+        /// "start" or "end".
+        which: &'static str,
+        /// Joints given.
+        found: usize,
+        /// The robot's joints.
+        dof: usize,
+    },
 }
 
 impl OcpProblem {

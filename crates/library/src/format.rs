@@ -912,11 +912,15 @@ pub fn read(path: &Path) -> Result<Library, LibraryError> {
 /// then renamed over `path`, so a crash or a full disk never leaves a partial library and
 /// never loses the previous one.
 pub fn write(path: &Path, lib: &Library) -> Result<(), LibraryError> {
+    write_atomic(path, &to_bytes(lib))
+}
+
+/// `bytes` to `path` through a temporary file in the same folder, flushed, then renamed.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), LibraryError> {
     let err = |source| LibraryError::Write {
         path: path.display().to_string(),
         source,
     };
-    let bytes = to_bytes(lib);
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => std::path::PathBuf::from("."),
@@ -927,7 +931,7 @@ pub fn write(path: &Path, lib: &Library) -> Result<(), LibraryError> {
     let tmp = dir.join(format!(".{}.{}.tmp", name.to_string_lossy(), std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(&bytes)?;
+        f.write_all(bytes)?;
         f.sync_all()?;
         std::fs::rename(&tmp, path)
     })();
@@ -949,6 +953,8 @@ pub fn read_for_robot(
 
 /// Indexes that pass their checksum but lie about the payloads: built from the private
 /// types, which is why these tests live here and not in `tests/`.
+pub mod joint;
+
 #[cfg(test)]
 mod tests {
     use super::*;

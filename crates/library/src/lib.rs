@@ -5,10 +5,14 @@
 //! stays small. [`LibraryFile`] reads one entry without decoding the others.
 
 pub mod format;
+pub mod joint;
 pub mod types;
 
-pub use collocation::{BoundaryState, CostKind, OcpProblem, Trajectory};
+pub use collocation::{
+    BoundaryState, CostKind, JointProblem, JointState, JointTrajectory, OcpProblem, Trajectory,
+};
 pub use format::{LibraryError, LibraryFile, file_version, read, read_for_robot, write};
+pub use joint::{JointEntry, JointLibrary};
 pub use types::*;
 
 use serde::{Deserialize, Serialize};

@@ -60,15 +60,22 @@ fn the_shipped_robots_load_with_their_joints_and_limits() {
     assert_eq!(panda.joints[0].tau_max, 87.0);
     assert_eq!(panda.joints[6].v_max, 2.61);
     assert_eq!(
-        panda.joints[0].viscous, 0.0,
+        panda.joints[0].viscous, 0.10,
         "the overlay overrides the URDF's damping"
     );
+    assert_eq!((panda.joints[3].armature, panda.joints[4].armature), (0.25, 0.10));
+    assert_eq!(panda.joints[6].coulomb, 0.2);
+    assert_eq!(panda.tip_link, "panda_hand");
     // The hand (0.73 kg) and both fingers (0.015 kg each) are merged into link 7's body.
     assert!((panda.joints[6].inertia.m - (0.735522 + 0.73 + 0.03)).abs() < 1e-12);
     let ur5 = load("ur5").model;
     assert_eq!(ur5.nq(), 6);
     assert_eq!(ur5.joints[3].tau_max, 28.0);
-    assert_eq!(ur5.joints[0].coulomb, 0.0, "the URDF's <dynamics friction>");
+    assert_eq!(
+        ur5.joints[0].coulomb, 0.5,
+        "the overlay's, not the URDF's <dynamics friction>"
+    );
+    assert_eq!((ur5.joints[2].armature, ur5.joints[3].armature), (0.20, 0.05));
     assert_eq!(ur5.tip_link, "tool0");
 }
 
@@ -194,5 +201,8 @@ fn a_missing_file_is_named() {
     let err = RobotFile::from_file(Path::new("no/such.toml")).expect_err("refused");
     assert!(err.to_string().starts_with("no/such.toml: cannot read"), "{err}");
     let dir = robots_dir();
-    assert!(dir.join("panda/LICENSE").exists() && dir.join("ur5/LICENSE-example-robot-data").exists());
+    assert!(
+        dir.join("panda_description/LICENSE").exists()
+            && dir.join("ur_description/LICENSE-example-robot-data").exists()
+    );
 }

@@ -122,6 +122,11 @@ impl Model {
     pub fn nq(&self) -> usize {
         self.joints.len()
     }
+
+    /// The joints' names, base first (what reports, JSON and CSV label columns with).
+    pub fn joint_names(&self) -> impl ExactSizeIterator<Item = &str> {
+        self.joints.iter().map(|j| j.name.as_str())
+    }
 }
 
 /// A pose: rotation R from the frame to the base and the frame's origin p in the base.

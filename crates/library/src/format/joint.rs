@@ -1,0 +1,236 @@
+//! The joint-space library file: `MAGIC_JOINT` (8 bytes), the format version (u32 LE), the
+//! body's length (u64 LE) and BLAKE3 checksum (32 bytes), then the body, the bincode of the
+//! [`JointLibrary`]. A joint-space library is small (tens of entries of 41 nodes x n joints),
+//! so it is read whole; a damaged byte anywhere fails the checksum.
+
+use super::{LibraryError, MAX_PAYLOAD, decode_section, encode, write_atomic};
+use crate::joint::JointLibrary;
+use std::path::Path;
+
+/// The first bytes of a joint-space library file.
+pub const MAGIC_JOINT: [u8; 8] = *b"LTEJNT\r\n";
+/// The joint-space format version this build writes and reads.
+pub const JOINT_FORMAT_VERSION: u32 = 1;
+const HEADER: usize = 8 + 4 + 8 + 32;
+
+/// Is `bytes` the start of a joint-space library (rather than a task-space one)?
+pub fn is_joint_library(bytes: &[u8]) -> bool {
+    bytes.len() >= 8 && bytes[..8] == MAGIC_JOINT
+}
+
+/// Does the file at `path` start like a joint-space library? (An unreadable file answers
+/// `false`; the reader that is then chosen reports it.)
+pub fn is_joint_library_file(path: &Path) -> bool {
+    use std::io::Read;
+    let mut head = [0u8; 8];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut head))
+        .is_ok()
+        && is_joint_library(&head)
+}
+
+/// The file's bytes.
+pub fn to_bytes(lib: &JointLibrary) -> Vec<u8> {
+    let body = encode(lib);
+    let mut out = Vec::with_capacity(HEADER + body.len());
+    out.extend_from_slice(&MAGIC_JOINT);
+    out.extend_from_slice(&JOINT_FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    out.extend_from_slice(blake3::hash(&body).as_bytes());
+    out.extend_from_slice(&body);
+    out
+}
+
+/// Decodes and verifies a joint-space library; `path` names the file in errors.
+pub fn from_bytes(bytes: &[u8], path: &str) -> Result<JointLibrary, LibraryError> {
+    let p = || path.to_string();
+    if !is_joint_library(bytes) {
+        return Err(LibraryError::BadMagic { path: p() });
+    }
+    if bytes.len() < HEADER {
+        return Err(LibraryError::Truncated {
+            path: p(),
+            expected: HEADER as u64,
+            found: bytes.len() as u64,
+        });
+    }
+    let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+    if version > JOINT_FORMAT_VERSION {
+        return Err(LibraryError::NewerVersion {
+            path: p(),
+            found: version,
+            supported: JOINT_FORMAT_VERSION,
+        });
+    }
+    if version < JOINT_FORMAT_VERSION {
+        return Err(LibraryError::OldVersion {
+            path: p(),
+            found: version,
+            supported: JOINT_FORMAT_VERSION,
+        });
+    }
+    let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
+    let have = (bytes.len() - HEADER) as u64;
+    if len > MAX_PAYLOAD as u64 || have < len {
+        return Err(LibraryError::Truncated {
+            path: p(),
+            expected: HEADER as u64 + len,
+            found: bytes.len() as u64,
+        });
+    }
+    if have > len {
+        return Err(LibraryError::Trailing {
+            path: p(),
+            extra: have - len,
+        });
+    }
+    let body = &bytes[HEADER..];
+    if blake3::hash(body).as_bytes() != &bytes[20..52] {
+        return Err(LibraryError::Checksum { path: p() });
+    }
+    let lib: JointLibrary = decode_section(body).map_err(|e| LibraryError::Decode {
+        path: p(),
+        message: e.to_string(),
+    })?;
+    if let Some((i, e)) = lib.entries.iter().enumerate().find(|(_, e)| {
+        e.trajectory
+            .as_ref()
+            .is_some_and(|t| t.dof != lib.joint_names.len() || !t.is_well_formed())
+    }) {
+        return Err(LibraryError::EntryDecode {
+            path: p(),
+            index: i,
+            name: e.name.escape_debug().to_string(),
+            message: format!(
+                "its trajectory is not {} joints of consistent, finite, time-ordered nodes",
+                lib.joint_names.len()
+            ),
+        });
+    }
+    Ok(lib)
+}
+
+/// Reads a joint-space library file.
+pub fn read(path: &Path) -> Result<JointLibrary, LibraryError> {
+    let bytes = std::fs::read(path).map_err(|source| LibraryError::Read {
+        path: path.display().to_string(),
+        source,
+    })?;
+    from_bytes(&bytes, &path.display().to_string())
+}
+
+/// Reads a joint-space library and checks that it was baked for the robot with `fingerprint`.
+pub fn read_for_robot(
+    path: &Path,
+    fingerprint: &[u8; 32],
+    robot_name: &str,
+) -> Result<JointLibrary, LibraryError> {
+    let lib = read(path)?;
+    if &lib.robot_fingerprint != fingerprint {
+        return Err(LibraryError::ForeignRobot {
+            path: path.display().to_string(),
+            found: lib.robot_name,
+            expected: robot_name.to_string(),
+        });
+    }
+    Ok(lib)
+}
+
+/// Writes a joint-space library atomically (temporary file in the same folder, flushed,
+/// renamed), so a crash never leaves a partial file nor loses the previous one.
+pub fn write(path: &Path, lib: &JointLibrary) -> Result<(), LibraryError> {
+    write_atomic(path, &to_bytes(lib))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::joint::JointEntry;
+    use crate::{CostKind, EntryStatus, SolveRecord};
+    use collocation::{JointProblem, JointState, JointTrajectory};
+
+    fn library() -> JointLibrary {
+        let traj = JointTrajectory {
+            dof: 2,
+            t: vec![0.0, 0.5, 1.0],
+            q: vec![0.0, 0.1, 0.2, 0.3, 0.4, 0.5],
+            qd: vec![0.0; 6],
+            qdd: vec![1.0; 6],
+            tau: vec![2.0; 6],
+        };
+        JointLibrary {
+            robot_name: "two".into(),
+            robot_fingerprint: [7; 32],
+            joint_names: vec!["a".into(), "b".into()],
+            entries: vec![JointEntry {
+                name: "e0".into(),
+                problem: JointProblem {
+                    start: JointState::at_rest(vec![0.0, 0.1]),
+                    end: JointState::at_rest(vec![0.4, 0.5]),
+                    tf: 1.0,
+                    cost: CostKind::EffortAboveGravity,
+                    intervals: 2,
+                },
+                problem_hash: [3; 32],
+                status: EntryStatus::Solved,
+                solve: SolveRecord {
+                    status: "converged".into(),
+                    sqp_iterations: 4,
+                    qp_iterations: 40,
+                    objective: 1.25,
+                    max_defect: 1e-10,
+                    kkt_residual: 1e-9,
+                },
+                trajectory: Some(traj),
+            }],
+        }
+    }
+
+    #[test]
+    fn round_trip_and_every_damaged_byte_is_refused() {
+        let lib = library();
+        let bytes = to_bytes(&lib);
+        assert_eq!(from_bytes(&bytes, "x").unwrap(), lib);
+        for i in 0..bytes.len() {
+            let mut b = bytes.clone();
+            b[i] ^= 0x10;
+            assert!(from_bytes(&b, "x").is_err(), "byte {i} flipped and still read");
+        }
+        assert!(matches!(
+            from_bytes(&bytes[..bytes.len() - 1], "x"),
+            Err(LibraryError::Truncated { .. })
+        ));
+        let mut longer = bytes.clone();
+        longer.push(0);
+        assert!(matches!(
+            from_bytes(&longer, "x"),
+            Err(LibraryError::Trailing { .. })
+        ));
+    }
+
+    #[test]
+    fn an_inconsistent_trajectory_is_refused() {
+        let mut lib = library();
+        lib.entries[0].trajectory.as_mut().unwrap().q.pop();
+        let err = from_bytes(&to_bytes(&lib), "x").unwrap_err();
+        assert!(err.to_string().contains("entry 0 `e0`"), "{err}");
+    }
+
+    #[test]
+    fn write_is_atomic_and_read_for_robot_checks_the_fingerprint() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("j.lib");
+        write(&path, &library()).unwrap();
+        assert!(is_joint_library_file(&path));
+        assert_eq!(read_for_robot(&path, &[7; 32], "two").unwrap(), library());
+        assert!(matches!(
+            read_for_robot(&path, &[8; 32], "two"),
+            Err(LibraryError::ForeignRobot { .. })
+        ));
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            1,
+            "no temporary file left"
+        );
+    }
+}
