@@ -6,7 +6,7 @@
 use crate::common::{CliError, EXIT_OK, fmt_num, load_robot, parse_numbers};
 use clap::Args;
 use nalgebra::{DMatrix, Matrix3};
-use robot::chain::{self, Data, RobotFile};
+use robot::chain::{self, Chain, Data};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -182,7 +182,7 @@ fn limit_json(v: f64) -> serde_json::Value {
 /// `--q` the tip pose, the tip Jacobian J (base frame, rows vx vy vz wx wy wz), its extreme
 /// singular values, M(q) and G(q).
 fn run_chain(args: &RobotArgs) -> Result<i32, CliError> {
-    let file = RobotFile::from_file(&args.robot).map_err(|e| CliError::input(e.to_string()))?;
+    let file = Chain::from_file(&args.robot).map_err(|e| CliError::input(e.to_string()))?;
     let m = &file.model;
     let n = m.nq();
     if args.x.is_some() {

@@ -4,7 +4,7 @@
 mod bake_util;
 
 use bake_util::{robot_file, run, run_ok, write};
-use robot::chain::{self, Data, RobotFile};
+use robot::chain::{self, Chain, Data};
 use serde_json::Value;
 use std::path::PathBuf;
 
@@ -64,7 +64,7 @@ fn panda_json_equals_the_library_at_q() {
         0,
     );
     let doc: Value = serde_json::from_str(&so).expect("one JSON document");
-    let file = RobotFile::from_file(&PathBuf::from(robots("panda.toml"))).unwrap();
+    let file = Chain::from_file(&PathBuf::from(robots("panda.toml"))).unwrap();
     let m = &file.model;
     let q: Vec<f64> = PANDA_Q.split(',').map(|v| v.parse().unwrap()).collect();
     let mut d = Data::<f64>::new(m);

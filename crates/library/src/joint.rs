@@ -41,7 +41,7 @@ impl JointEntry {
 pub struct JointLibrary {
     /// Robot name.
     pub robot_name: String,
-    /// [`robot::chain::RobotFile::fingerprint`] of the robot the entries were baked for.
+    /// [`robot::chain::Chain::fingerprint`] of the robot the entries were baked for.
     pub robot_fingerprint: [u8; 32],
     /// The joints' names, base first.
     pub joint_names: Vec<String>,

@@ -2,13 +2,13 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use robot::Interval;
-use robot::chain::{self, Data, RobotFile};
+use robot::chain::{self, Chain, Data};
 use std::hint::black_box;
 use std::path::PathBuf;
 
 fn panda() -> chain::Model {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../robots/panda.toml");
-    RobotFile::from_file(&path).expect("robots/panda.toml").model
+    Chain::from_file(&path).expect("robots/panda.toml").model
 }
 
 fn bench(c: &mut Criterion) {

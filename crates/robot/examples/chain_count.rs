@@ -1,11 +1,11 @@
 //! Runs f64 rnea on the Panda 1 000 000 times, for instruction counts under callgrind.
-use robot::chain::{self, Data, RobotFile};
+use robot::chain::{self, Chain, Data};
 use std::hint::black_box;
 use std::path::PathBuf;
 
 fn main() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../robots/panda.toml");
-    let m = RobotFile::from_file(&path).expect("panda").model;
+    let m = Chain::from_file(&path).expect("panda").model;
     let mut d = Data::<f64>::new(&m);
     let q = [0.1, -0.4, 0.3, -2.0, 0.2, 1.6, 0.5];
     let qd = [0.5, -0.3, 0.2, 0.4, -0.6, 0.3, 0.1];

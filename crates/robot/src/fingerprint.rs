@@ -114,7 +114,7 @@ impl crate::chain::Model {
     }
 }
 
-impl crate::chain::RobotFile {
+impl crate::chain::Chain {
     /// The chain's [`Model::fingerprint`](crate::chain::Model::fingerprint) with the
     /// tracking gains: what a joint-space library records of the robot it was baked for.
     pub fn fingerprint(&self) -> [u8; 32] {

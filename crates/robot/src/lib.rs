@@ -14,6 +14,7 @@ pub mod model;
 pub mod scalar;
 pub mod spatial;
 
+pub use chain::Chain;
 pub use config::{ConfigError, RobotSpec};
 pub use gains::Gains;
 pub use interval::Interval;

@@ -4,7 +4,7 @@
 mod chain_util;
 
 use chain_util::{load, robots_dir};
-use robot::chain::{ChainError, JointKind, RobotFile};
+use robot::chain::{Chain, ChainError, JointKind};
 use std::path::Path;
 
 const ARM: &str = r#"<robot name="arm">
@@ -29,11 +29,11 @@ kv = [20.0, 20.0]
 "#;
 
 /// Writes the URDF and overlay into a temporary folder and loads them.
-fn try_load(urdf: &str, overlay: &str) -> (Result<RobotFile, ChainError>, tempfile::TempDir) {
+fn try_load(urdf: &str, overlay: &str) -> (Result<Chain, ChainError>, tempfile::TempDir) {
     let dir = tempfile::tempdir().expect("temp dir");
     std::fs::write(dir.path().join("arm.urdf"), urdf).unwrap();
     std::fs::write(dir.path().join("arm.toml"), overlay).unwrap();
-    (RobotFile::from_file(&dir.path().join("arm.toml")), dir)
+    (Chain::from_file(&dir.path().join("arm.toml")), dir)
 }
 
 /// Asserts a refusal on one line that names `file`, and each of `words`.
@@ -198,7 +198,7 @@ fn malformed_files_are_refused_on_one_line() {
 
 #[test]
 fn a_missing_file_is_named() {
-    let err = RobotFile::from_file(Path::new("no/such.toml")).expect_err("refused");
+    let err = Chain::from_file(Path::new("no/such.toml")).expect_err("refused");
     assert!(err.to_string().starts_with("no/such.toml: cannot read"), "{err}");
     let dir = robots_dir();
     assert!(

@@ -13,10 +13,10 @@
 //! [`Model::nq`] entries; another length is a caller's bug and panics.
 //!
 //! ```
-//! use robot::chain::{self, Data, RobotFile};
+//! use robot::chain::{self, Data, Chain};
 //! # fn main() -> Result<(), robot::chain::ChainError> {
 //! let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/panda.toml");
-//! let model = RobotFile::from_file(&path)?.model;
+//! let model = Chain::from_file(&path)?.model;
 //! let mut data = Data::<f64>::new(&model); // allocated once; the algorithms allocate nothing
 //! let q = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8];
 //! chain::gravity(&model, &mut data, &q);
@@ -34,7 +34,7 @@ pub use algorithms::{
     aba, coriolis, crba, forward_kinematics, friction, gravity, inverse_dynamics, jacobian, jdot_qdot,
     nonlinear_effects, rnea,
 };
-pub use urdf::{ChainError, RobotFile, TrackingGains};
+pub use urdf::{Chain, ChainError, TrackingGains};
 
 use crate::Scalar;
 use crate::spatial::{Force, Inertia, M6, Motion, Transform, V3};
@@ -218,7 +218,7 @@ impl<T: Scalar + Copy> Data<T> {
     }
 }
 
-/// Does the robot file at `path` name a URDF, i.e. is it a chain overlay ([`RobotFile`])
+/// Does the robot file at `path` name a URDF, i.e. is it a chain overlay ([`Chain`])
 /// rather than a planar3 file? Decided on the TOML's top-level keys only, so a planar3 file
 /// is then read exactly as before; an unreadable or malformed file answers `false` and is
 /// reported by the planar3 reader.

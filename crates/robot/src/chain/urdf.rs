@@ -89,9 +89,10 @@ struct Overlay {
     gains: TrackingGains,
 }
 
-/// A loaded robot file: the chain and the tracking gains.
+/// A serial arm as the joint-space pipelines see it: the chain's constants ([`Model`]), its
+/// tracking gains and where it was read from (a robot file: TOML overlay + URDF).
 #[derive(Debug, Clone, PartialEq)]
-pub struct RobotFile {
+pub struct Chain {
     /// The chain's constants.
     pub model: Model,
     /// Tracking gains, one per joint of the model.
@@ -183,7 +184,17 @@ fn one_line(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
-impl RobotFile {
+impl Chain {
+    /// Number of joints n.
+    pub fn dof(&self) -> usize {
+        self.model.nq()
+    }
+
+    /// The joints' names, base first.
+    pub fn joint_names(&self) -> Vec<String> {
+        self.model.joint_names().map(str::to_string).collect()
+    }
+
     /// Reads the overlay at `path`, the URDF it names, and builds the chain.
     pub fn from_file(path: &Path) -> Result<Self, ChainError> {
         let origin = path.display().to_string();
@@ -224,7 +235,7 @@ impl RobotFile {
                 ));
             }
         }
-        Ok(RobotFile {
+        Ok(Chain {
             model,
             gains: overlay.gains,
             urdf_path,

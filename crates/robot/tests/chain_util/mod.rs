@@ -3,7 +3,7 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use robot::chain::{Model, RobotFile};
+use robot::chain::{Chain, Model};
 use std::path::PathBuf;
 
 /// The shipped robot names.
@@ -15,9 +15,9 @@ pub fn robots_dir() -> PathBuf {
 }
 
 /// A shipped robot file, loaded.
-pub fn load(name: &str) -> RobotFile {
+pub fn load(name: &str) -> Chain {
     let path = robots_dir().join(format!("{name}.toml"));
-    RobotFile::from_file(&path).unwrap_or_else(|e| panic!("{name}: {e}"))
+    Chain::from_file(&path).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
 /// A shipped chain.
