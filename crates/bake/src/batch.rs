@@ -204,6 +204,7 @@ pub struct Bake<'a> {
     resume: bool,
     shard: Option<Shard>,
     checkpoint_every: Duration,
+    prune: bool,
 }
 
 impl<'a> Bake<'a> {
@@ -217,7 +218,16 @@ impl<'a> Bake<'a> {
             resume: false,
             shard: None,
             checkpoint_every: Duration::from_secs(30),
+            prune: false,
         }
+    }
+
+    /// With [`resume`](Self::resume): drop the entries of the old output and checkpoint that
+    /// the spec (or the shard) does not define; without it, such a resume is refused.
+    #[must_use]
+    pub fn prune(mut self, prune: bool) -> Self {
+        self.prune = prune;
+        self
     }
 
     /// Entries solved in parallel (at least 1). The library is byte-identical whatever this is.
@@ -264,22 +274,27 @@ impl<'a> Bake<'a> {
         // Resume: what the existing output and its checkpoint already hold, by problem hash.
         let mut kept: HashMap<[u8; 32], Entry> = HashMap::new();
         let mut sources: Vec<PathBuf> = Vec::new();
+        let mut old_names: Vec<(String, [u8; 32])> = Vec::new();
         if self.resume {
             if out.exists() {
                 let old = library::read_for_robot(&out, &spec.fingerprint, &spec.arm.name)
                     .map_err(|e| BakeError::Input(format!("--resume: {e}")))?;
+                old_names.extend(old.entries.iter().map(|e| (e.name.clone(), e.problem_hash)));
                 for e in old.entries.into_iter().filter(reusable) {
                     kept.entry(e.problem_hash).or_insert(e);
                 }
                 sources.push(out.clone());
             }
             if let Some(ck) = checkpoint::load(&partial, &spec.fingerprint, &spec.arm.name)? {
+                old_names.extend(ck.entries.iter().map(|e| (e.name.clone(), e.problem_hash)));
                 for e in ck.entries.into_iter().filter(reusable) {
                     kept.entry(e.problem_hash).or_insert(e);
                 }
                 sources.push(partial.clone());
             }
         }
+        let dropped = crate::resume::dropped(old_names.iter().map(|(n, h)| (n.as_str(), h)), selected);
+        crate::resume::refuse_drops(&dropped, &sources, self.prune)?;
         let stale_checkpoint = (!self.resume && partial.exists()).then(|| partial.clone());
         let slots: Vec<Option<Entry>> = selected
             .iter()
@@ -307,6 +322,7 @@ impl<'a> Bake<'a> {
             sources,
             stale_checkpoint,
             constants,
+            dropped,
         };
         // Room for the library and its checkpoint (each briefly beside its temporary copy is
         // not needed at once: the checkpoint is replaced, then the output written).
@@ -345,6 +361,7 @@ pub struct Plan<'a> {
     sources: Vec<PathBuf>,
     stale_checkpoint: Option<PathBuf>,
     constants: Option<library::WorkspaceConstants>,
+    dropped: Vec<String>,
 }
 
 /// A finished bake.
@@ -408,6 +425,11 @@ impl Plan<'_> {
     /// A checkpoint of an interrupted bake that this fresh bake ignores and replaces.
     pub fn stale_checkpoint(&self) -> Option<&Path> {
         self.stale_checkpoint.as_deref()
+    }
+
+    /// Entries of the resumed files that this bake drops (allowed by [`Bake::prune`]).
+    pub fn dropped(&self) -> &[String] {
+        &self.dropped
     }
 
     /// Worker threads.

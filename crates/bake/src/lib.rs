@@ -25,8 +25,10 @@
 pub mod batch;
 pub mod check;
 pub mod checkpoint;
+pub mod limits;
 pub mod merge;
 pub mod output;
+pub mod resume;
 pub mod solve;
 pub mod spec;
 

@@ -35,6 +35,7 @@
 //! every error is one line naming the file, the line and the key.
 
 use crate::BakeError;
+use crate::limits::{MAX_ENTRIES, Position, Velocity, grid_size};
 use collocation::{CostKind, OcpProblem};
 use robot::Planar3;
 use serde::{Deserialize, Serialize};
@@ -72,8 +73,8 @@ struct RawSolver {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawState {
-    position: Spanned<[f64; 3]>,
-    velocity: Option<Spanned<[f64; 3]>>,
+    position: Spanned<Position>,
+    velocity: Option<Spanned<Velocity>>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -283,11 +284,10 @@ fn pick<T: Clone>(
     }
 }
 
-fn finite3(ctx: &Ctx, v: &Spanned<[f64; 3]>, key: &str) -> Result<[f64; 3], BakeError> {
-    let a = *v.get_ref();
+fn finite3(ctx: &Ctx, a: [f64; 3], span: Range<usize>, key: &str) -> Result<[f64; 3], BakeError> {
     if let Some(i) = a.iter().position(|x| !x.is_finite()) {
         return Err(ctx.err(
-            &v.span(),
+            &span,
             key,
             format!("component {} is {}; give finite numbers", i + 1, a[i]),
         ));
@@ -300,9 +300,9 @@ fn finite3(ctx: &Ctx, v: &Spanned<[f64; 3]>, key: &str) -> Result<[f64; 3], Bake
 fn state(ctx: &Ctx, arm: &Planar3, s: &Val<RawState>, what: &str) -> Result<[f64; 6], BakeError> {
     let raw = &s.value;
     let pkey = format!("{}.position", s.key);
-    let p = finite3(ctx, &raw.position, &pkey)?;
+    let p = finite3(ctx, raw.position.get_ref().0, raw.position.span(), &pkey)?;
     let v = match &raw.velocity {
-        Some(v) => finite3(ctx, v, &format!("{}.velocity", s.key))?,
+        Some(v) => finite3(ctx, v.get_ref().0, v.span(), &format!("{}.velocity", s.key))?,
         None => [0.0; 3],
     };
     arm.inverse_kinematics(&p).map_err(|e| {
@@ -394,10 +394,57 @@ fn list(
     }
 }
 
+/// Refuses a spec that defines more than [`MAX_ENTRIES`] entries, counted from the lengths of
+/// the grids' lists before any entry is built (a grid's product can be astronomically large).
+fn count_entries(ctx: &Ctx, raw: &RawSpec) -> Result<u64, BakeError> {
+    let len = |l: &Option<Spanned<Vec<f64>>>| l.as_ref().map_or(1, |v| v.get_ref().len());
+    let mut total = raw.problem.len() as u64;
+    for (i, g) in raw.grid.iter().enumerate() {
+        let n = grid_size(&[
+            g.tf.as_ref().map_or(1, |v| v.get_ref().len()),
+            g.cost.as_ref().map_or(1, |v| v.get_ref().len()),
+            len(&g.end_dx),
+            len(&g.end_dy),
+            len(&g.end_dphi),
+            len(&g.end_velocity_scale),
+        ]);
+        let sum = n.and_then(|n| total.checked_add(n));
+        match sum {
+            Some(t) if t <= MAX_ENTRIES => total = t,
+            _ => {
+                let count = n.map_or_else(|| "more than 2^64".to_string(), |n| n.to_string());
+                return Err(ctx.err(
+                    &g.name.span(),
+                    &format!("grid[{i}]"),
+                    format!(
+                        "this grid expands to {count} entries (the product of its lists' lengths), {} with the entries before it; a spec may define at most {MAX_ENTRIES}: shorten the lists or split the bake into several specs",
+                        sum.map_or_else(|| "more than 2^64".to_string(), |t| t.to_string())
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(total)
+}
+
+/// How many entries the spec at `path` defines, counted from its lists' lengths without
+/// building any (so that a caller can say how many before a long expansion), with the same
+/// refusal as [`BakeSpec::from_file`] beyond [`MAX_ENTRIES`]; any other error of the spec is
+/// left to `from_file`, which names it.
+pub fn entry_count(path: &Path) -> Result<u64, BakeError> {
+    let text = robot::config::read_text(path).map_err(|e| BakeError::Spec(e.to_string()))?;
+    let ctx = Ctx {
+        file: path.display().to_string(),
+        text: &text,
+    };
+    let raw: RawSpec = toml::from_str(&text).map_err(|e| BakeError::Spec(e.to_string()))?;
+    count_entries(&ctx, &raw)
+}
+
 impl BakeSpec {
     /// Reads and validates a spec file.
     pub fn from_file(path: &Path) -> Result<BakeSpec, BakeError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
+        let text = robot::config::read_text(path).map_err(|e| {
             BakeError::Spec(format!(
                 "{}: cannot read the spec ({e}); check the path",
                 path.display()
@@ -451,18 +498,19 @@ impl BakeSpec {
             check_tf(&ctx, *tf.get_ref(), "defaults.tf", &tf.span())?;
         }
 
+        count_entries(&ctx, &raw)?;
         let mut entries: Vec<SpecEntry> = Vec::new();
+        // name -> line, so that a large grid is not checked in quadratic time
+        let mut lines: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
         let mut push = |ctx: &Ctx, name: String, problem: OcpProblem, span: &Range<usize>, key: &str| {
-            if let Some(other) = entries.iter().find(|e| e.name == name) {
+            if let Some(other) = lines.get(&name) {
                 return Err(ctx.err(
                     span,
                     key,
-                    format!(
-                        "entry name {name:?} is already used on line {}; names must be unique",
-                        other.line
-                    ),
+                    format!("entry name {name:?} is already used on line {other}; names must be unique"),
                 ));
             }
+            lines.insert(name.clone(), ctx.line(span));
             let hash = problem_hash(&problem, &fingerprint, &solver);
             entries.push(SpecEntry {
                 name,

@@ -69,6 +69,18 @@ pub fn default_sigpipe() {
     }
 }
 
+/// Ignores SIGPIPE, so that a write to a closed pipe fails (and is dropped, for progress
+/// lines: [`note`]) instead of ending the process: a bake calls it first, so that `2>&1 | head`
+/// never kills it with its work unsaved; the batch's end gives the default back
+/// ([`default_sigpipe`]) for the report.
+pub fn ignore_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: SIG_IGN is a valid disposition for SIGPIPE and no handler of ours is replaced.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_IGN);
+    }
+}
+
 /// Runs a command body and turns its result into a process exit, printing errors as one
 /// line on stderr prefixed with the program name.
 pub fn exit_with(program: &str, result: Result<i32, CliError>) -> ! {
@@ -77,14 +89,46 @@ pub fn exit_with(program: &str, result: Result<i32, CliError>) -> ! {
         Err(e) => {
             use std::io::Write;
             // unchecked on purpose: when stderr cannot take the line, the exit code still tells
-            let _ = writeln!(
-                std::io::stderr(),
-                "{program}: error: {}",
-                e.message.replace('\n', " ")
-            );
+            let _ = writeln!(std::io::stderr(), "{program}: error: {}", one_line(&e.message));
             std::process::exit(e.code)
         }
     }
+}
+
+/// A message as one terminal line: newlines become blanks and every other control character
+/// (an ANSI escape, NUL) is escaped as in Rust (`\u{1b}`), so that a name read from a file can
+/// neither forge lines nor drive the terminal. Backslashes stay as they are (Windows paths).
+pub fn one_line(message: &str) -> String {
+    let mut s = String::with_capacity(message.len());
+    for c in message.chars() {
+        match c {
+            '\n' | '\r' => s.push(' '),
+            c if c.is_control() => s.extend(c.escape_debug()),
+            c => s.push(c),
+        }
+    }
+    s
+}
+
+/// Writes a progress line or a note to stderr, ignoring a failure: a lost progress line (a
+/// full disk, a closed pipe, a dropped terminal) must never stop the work it reports on.
+pub fn note(line: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "{}", one_line(line));
+}
+
+/// Appends one formatted line to a report being built in a `String`, which is then printed
+/// at once and checked by [`print_out`]: `outln!(out, "{} entries", n)`.
+#[macro_export]
+macro_rules! outln {
+    ($buf:expr) => {
+        $buf.push('\n')
+    };
+    ($buf:expr, $($arg:tt)*) => {{
+        use std::fmt::Write as _;
+        // writing to a String cannot fail
+        let _ = writeln!($buf, $($arg)*);
+    }};
 }
 
 /// Parses `n` comma-separated finite numbers, e.g. a goal `-0.23,0.56,0.64,-0.53,0.66,0.03`.

@@ -3,7 +3,8 @@
 //! goes through the closed form; a URDF overlay (a robot file with a `urdf` key, e.g.
 //! `robots/panda.toml`) through [`robot::chain`].
 
-use crate::common::{CliError, EXIT_OK, fmt_num, load_robot, parse_numbers};
+use crate::common::{CliError, EXIT_OK, fmt_num, load_robot, parse_numbers, print_out, shown};
+use crate::outln;
 use clap::Args;
 use nalgebra::{DMatrix, Matrix3};
 use robot::chain::{self, Chain, Data};
@@ -88,14 +89,26 @@ pub fn run(args: &RobotArgs) -> Result<i32, CliError> {
             doc["mass_matrix"] = json!(m);
             doc["gravity_torque"] = json!(g);
         }
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&doc).map_err(|e| CliError::internal(e.to_string()))?
-        );
+        let mut text = serde_json::to_string_pretty(&doc).map_err(|e| CliError::internal(e.to_string()))?;
+        text.push('\n');
+        print_out(&text, "the robot's description")?;
         return Ok(EXIT_OK);
     }
-    println!("robot {} ({})", arm.name, args.robot.display());
-    println!("{:<22}{:>12} {:>12} {:>12}", "", "link 1", "link 2", "link 3");
+    let mut out = String::new();
+    outln!(
+        out,
+        "robot {} ({})",
+        shown(&arm.name),
+        shown(&args.robot.display().to_string())
+    );
+    outln!(
+        out,
+        "{:<22}{:>12} {:>12} {:>12}",
+        "",
+        "link 1",
+        "link 2",
+        "link 3"
+    );
     let params: [(&str, [f64; 3]); 8] = [
         ("length (m)", arm.length),
         ("mass (kg)", arm.mass),
@@ -107,31 +120,37 @@ pub fn run(args: &RobotArgs) -> Result<i32, CliError> {
         ("tau_max (N m)", arm.tau_max),
     ];
     for (name, v) in params {
-        println!("{name:<22}{}", row(&v));
+        outln!(out, "{name:<22}{}", row(&v));
     }
-    println!(
+    outln!(
+        out,
         "gravity {} m/s^2 along -y; Coulomb smoothing {} rad/s; workspace q2 in [{}, {}] rad",
-        arm.gravity, arm.friction_smoothing, arm.q2_min, arm.q2_max
+        arm.gravity,
+        arm.friction_smoothing,
+        arm.q2_min,
+        arm.q2_max
     );
     if let Some((q, x, j, smin, smax, m, g)) = state {
-        println!();
-        println!("{:<22}{}", "q (rad)", row(&q));
-        println!("{:<22}{}", "x, y, phi", row(&x));
-        println!("J (task Jacobian)");
+        outln!(out);
+        outln!(out, "{:<22}{}", "q (rad)", row(&q));
+        outln!(out, "{:<22}{}", "x, y, phi", row(&x));
+        outln!(out, "J (task Jacobian)");
         for r in &j {
-            println!("{:<22}{}", "", row(r));
+            outln!(out, "{:<22}{}", "", row(r));
         }
-        println!(
+        outln!(
+            out,
             "sigma_min(J) = {}, sigma_max(J) = {}",
             fmt_num(smin, 6),
             fmt_num(smax, 6)
         );
-        println!("M(q) (kg m^2)");
+        outln!(out, "M(q) (kg m^2)");
         for r in &m {
-            println!("{:<22}{}", "", row(r));
+            outln!(out, "{:<22}{}", "", row(r));
         }
-        println!("{:<22}{}", "G(q) (N m)", row(&g));
+        outln!(out, "{:<22}{}", "G(q) (N m)", row(&g));
     }
+    print_out(&out, "the robot's description")?;
     Ok(EXIT_OK)
 }
 
@@ -250,28 +269,40 @@ fn run_chain(args: &RobotArgs) -> Result<i32, CliError> {
             doc["mass_matrix"] = json!(mm);
             doc["gravity_torque"] = json!(g);
         }
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&doc).map_err(|e| CliError::internal(e.to_string()))?
-        );
+        let mut text = serde_json::to_string_pretty(&doc).map_err(|e| CliError::internal(e.to_string()))?;
+        text.push('\n');
+        print_out(&text, "the robot's description")?;
         return Ok(EXIT_OK);
     }
-    println!(
+    let mut out = String::new();
+    outln!(
+        out,
         "robot {} ({}; URDF {}): {n} joints from {} to {}",
-        m.name,
-        args.robot.display(),
-        file.urdf_path.display(),
-        m.base_link,
-        m.tip_link
+        shown(&m.name),
+        shown(&args.robot.display().to_string()),
+        shown(&file.urdf_path.display().to_string()),
+        shown(&m.base_link),
+        shown(&m.tip_link)
     );
-    println!(
+    outln!(
+        out,
         "{:<22}{:<11}{:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
-        "joint", "type", "q_min", "q_max", "v_max", "tau_max", "armature", "viscous", "coulomb", "v_s"
+        "joint",
+        "type",
+        "q_min",
+        "q_max",
+        "v_max",
+        "tau_max",
+        "armature",
+        "viscous",
+        "coulomb",
+        "v_s"
     );
     for j in &m.joints {
-        println!(
+        outln!(
+            out,
             "{:<22}{:<11}{:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
-            j.name,
+            shown(&j.name),
             j.kind.name(),
             limit(j.q_min),
             limit(j.q_max),
@@ -283,35 +314,44 @@ fn run_chain(args: &RobotArgs) -> Result<i32, CliError> {
             fmt_num(j.friction_smoothing, 4)
         );
     }
-    println!(
+    outln!(
+        out,
         "units: rad, rad/s, N m (m, m/s, N for a prismatic joint), armature kg m^2; '-' is no limit; friction b qdot + k_c tanh(qdot / v_s)"
     );
     let g = m.gravity;
-    println!("gravity ({}, {}, {}) m/s^2 in the base frame", g[0], g[1], g[2]);
-    println!("gains kp {}", row_n(&file.gains.kp).trim_start());
-    println!("gains kv {}", row_n(&file.gains.kv).trim_start());
+    outln!(
+        out,
+        "gravity ({}, {}, {}) m/s^2 in the base frame",
+        g[0],
+        g[1],
+        g[2]
+    );
+    outln!(out, "gains kp {}", row_n(&file.gains.kp).trim_start());
+    outln!(out, "gains kv {}", row_n(&file.gains.kv).trim_start());
     if let Some((q, tip, j, smin, smax, mm, gt)) = state {
-        println!();
-        println!("{:<22}{}", "q", row_n(&q));
-        println!("{:<22}{}", "tip position (m)", row_n(&tip.translation));
-        println!("tip rotation (base frame)");
+        outln!(out);
+        outln!(out, "{:<22}{}", "q", row_n(&q));
+        outln!(out, "{:<22}{}", "tip position (m)", row_n(&tip.translation));
+        outln!(out, "tip rotation (base frame)");
         for r in &tip.rotation {
-            println!("{:<22}{}", "", row_n(r));
+            outln!(out, "{:<22}{}", "", row_n(r));
         }
-        println!("J (tip, base frame; rows vx vy vz wx wy wz)");
+        outln!(out, "J (tip, base frame; rows vx vy vz wx wy wz)");
         for (r, label) in j.iter().zip(["vx", "vy", "vz", "wx", "wy", "wz"]) {
-            println!("{label:<22}{}", row_n(r));
+            outln!(out, "{label:<22}{}", row_n(r));
         }
-        println!(
+        outln!(
+            out,
             "sigma_min(J) = {}, sigma_max(J) = {}",
             fmt_num(smin, 6),
             fmt_num(smax, 6)
         );
-        println!("M(q)");
+        outln!(out, "M(q)");
         for r in &mm {
-            println!("{:<22}{}", "", row_n(r));
+            outln!(out, "{:<22}{}", "", row_n(r));
         }
-        println!("{:<22}{}", "G(q)", row_n(&gt));
+        outln!(out, "{:<22}{}", "G(q)", row_n(&gt));
     }
+    print_out(&out, "the robot's description")?;
     Ok(EXIT_OK)
 }

@@ -96,7 +96,11 @@ fn wrong_types_and_duplicates_quote_the_line() {
         ),
         (
             format!("{h}[[problem]]\nname = \"a\"\nstart = {{ position = [0.0, 0.785] }}\n"),
-            vec!["bad.toml:4:", "length 2", "start = {"],
+            vec![
+                "bad.toml:4:",
+                "`position` takes 3 numbers (x, y, phi), got 2",
+                "start = {",
+            ],
         ),
         (
             "[[problem]]\nname = \"a\"\n".to_string(),

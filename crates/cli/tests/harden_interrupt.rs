@@ -109,7 +109,8 @@ fn s(p: &Path) -> &str {
 /// `--resume` after an interruption: reuses exactly the checkpoint's entries, solves the rest,
 /// equals `fresh` byte for byte and removes the checkpoint.
 fn resume_and_compare(t: &Setup, saved: usize, fresh: &[u8]) {
-    let (so, se) = bake(&t.spec, &t.out, &["--resume", "--jobs", "2"]);
+    // --prune: the old library at --out holds an entry of another spec, which this drops
+    let (so, se) = bake(&t.spec, &t.out, &["--resume", "--prune", "--jobs", "2"]);
     assert!(
         so.contains(&format!(
             "reused {saved} entries from {} and {}",
@@ -231,6 +232,7 @@ fn a_second_sigint_stops_at_once_and_sigkill_never_leaves_a_corrupt_library() {
             "--jobs",
             "2",
             "--resume",
+            "--prune",
             "--checkpoint-every",
             "0",
         ]);
@@ -250,9 +252,13 @@ fn a_second_sigint_stops_at_once_and_sigkill_never_leaves_a_corrupt_library() {
             .expect("checkpoint loads after SIGKILL")
             .entries
             .len();
-        // a killed write may leave its hidden temporary file, never a library under a real name
+        // a killed write may leave its hidden temporary file, never a library under a real name;
+        // a killed bake leaves its lock file too, which the kernel has unlocked
         for f in strays(&t.dir, &["s.toml", "old.toml", "o.lib", "o.lib.partial"]) {
-            assert!(f.starts_with(".o.lib.partial.") && f.ends_with(".tmp"), "{f}");
+            assert!(
+                (f.starts_with(".o.lib.partial.") && f.ends_with(".tmp")) || f == ".o.lib.lock",
+                "{f}"
+            );
             std::fs::remove_file(t.dir.join(f)).unwrap();
         }
     }

@@ -745,6 +745,8 @@ pub fn file_version(bytes: &[u8]) -> Option<u32> {
     Some(u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes")))
 }
 
+pub use robot::config::regular_file;
+
 /// An open library file whose header and index are read and verified: the entries' outlines
 /// are at hand, and each entry's payload is read, verified and decoded only when asked for.
 ///
@@ -770,6 +772,7 @@ impl LibraryFile {
             path: shown_path.clone(),
             source,
         };
+        regular_file(path).map_err(read_err)?;
         let mut file = std::fs::File::open(path).map_err(read_err)?;
         let file_len = file.metadata().map_err(read_err)?.len();
         let mut head_bytes = Vec::with_capacity(HEADER_LEN);

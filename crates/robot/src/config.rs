@@ -84,10 +84,51 @@ pub enum ConfigError {
     },
 }
 
+/// Refuses a path that exists but is neither a regular file nor a folder (a FIFO, a device, a
+/// socket), without opening it: opening a FIFO blocks until a writer comes, and a device such
+/// as `/dev/zero` never ends. Symlinks are followed. A missing path or a folder passes: the
+/// reader that opens it then names the problem.
+pub fn regular_file(path: &Path) -> std::io::Result<()> {
+    let Ok(meta) = std::fs::metadata(path) else {
+        return Ok(());
+    };
+    let kind = meta.file_type();
+    if kind.is_file() || kind.is_dir() {
+        return Ok(());
+    }
+    #[cfg(unix)]
+    let what = {
+        use std::os::unix::fs::FileTypeExt;
+        if kind.is_fifo() {
+            "a FIFO (named pipe)"
+        } else if kind.is_char_device() {
+            "a character device"
+        } else if kind.is_block_device() {
+            "a block device"
+        } else if kind.is_socket() {
+            "a socket"
+        } else {
+            "a special file"
+        }
+    };
+    #[cfg(not(unix))]
+    let what = "a special file";
+    Err(std::io::Error::new(
+        std::io::ErrorKind::InvalidInput,
+        format!("is {what}, not a regular file"),
+    ))
+}
+
+/// The text of the file at `path`, refusing a FIFO or a device first ([`regular_file`]).
+pub fn read_text(path: &Path) -> std::io::Result<String> {
+    regular_file(path)?;
+    std::fs::read_to_string(path)
+}
+
 impl RobotSpec {
     /// Reads and validates a robot file.
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        let text = read_text(path).map_err(|source| ConfigError::Io {
             path: path.display().to_string(),
             source,
         })?;

@@ -4,7 +4,8 @@
 
 use super::interrupt::Interrupt;
 use super::run::{SolverLimits, Terminal, jobs_or_default};
-use crate::common::{CliError, EXIT_FAILED, EXIT_OK};
+use crate::common::{CliError, EXIT_FAILED, EXIT_OK, note, one_line, print_err, print_out, shown};
+use crate::outln;
 use ::bake::output::spread_sample;
 use ::bake::{BakeSpec, check_entries, check_structure};
 use clap::Args;
@@ -40,12 +41,17 @@ pub struct CheckArgs {
 
 /// Runs `ocp-bake check`.
 pub fn run(args: &CheckArgs) -> Result<i32, CliError> {
+    super::guard::input_files(&[("--config", &args.config), ("LIB", &args.library)])?;
     let mut spec = BakeSpec::from_file(&args.config)?;
     args.limits.apply(&mut spec);
     let lib = library::read(&args.library).map_err(|e| CliError::input(e.to_string()))?;
-    let lib_name = args.library.display();
+    let lib_name = shown(&args.library.display().to_string());
+    // The verdict line is the result: when stderr cannot take it, that is exit 1, not 3.
     let fail = |msg: String| {
-        eprintln!("ocp-bake: check failed: {lib_name}: {msg}");
+        print_err(
+            &format!("ocp-bake: check failed: {lib_name}: {}", one_line(&msg)),
+            "the verdict (check failed)",
+        )?;
         Ok(EXIT_FAILED)
     };
     if let Some(msg) = check_structure(&lib, &spec) {
@@ -54,11 +60,11 @@ pub fn run(args: &CheckArgs) -> Result<i32, CliError> {
     let k = args.sample.map_or(lib.entries.len(), |k| k as usize);
     let picks = spread_sample(lib.entries.len(), k);
     let jobs = jobs_or_default(args.jobs);
-    eprintln!(
+    note(&format!(
         "ocp-bake: check {lib_name}: re-solving {} of {} entries on {jobs} threads",
         picks.len(),
         lib.entries.len()
-    );
+    ));
     // Nothing to keep from a stopped check: stop at once, writing nothing.
     let interrupt = Interrupt::install();
     let mut progress = Terminal::new("check", interrupt.clone());
@@ -74,24 +80,33 @@ pub fn run(args: &CheckArgs) -> Result<i32, CliError> {
     };
     interrupt.release();
     let mut drifted = 0;
+    let mut out = String::new();
     for c in &checks {
         if c.drift.is_empty() {
-            println!("ok     {} ({})", c.name, c.detail);
+            outln!(out, "ok     {} ({})", shown(&c.name), c.detail);
         } else {
             drifted += 1;
-            println!("DRIFT  {}: {}", c.name, c.drift.join("; "));
+            outln!(
+                out,
+                "DRIFT  {}: {}",
+                shown(&c.name),
+                one_line(&c.drift.join("; "))
+            );
         }
     }
     if drifted > 0 {
+        print_out(&out, "the drift report")?;
         return fail(format!(
             "{drifted} of {} re-solved entries drifted past the tolerances (see above); re-bake it",
             picks.len()
         ));
     }
-    println!(
+    outln!(
+        out,
         "check passed: {} of {} entries re-solved within tolerance",
         picks.len(),
         lib.entries.len()
     );
+    print_out(&out, "the check's report (verdict: passed)")?;
     Ok(EXIT_OK)
 }

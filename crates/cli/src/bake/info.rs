@@ -1,6 +1,7 @@
 //! `ocp-bake info LIB [--json]`: what a library holds.
 
-use crate::common::{CliError, EXIT_OK, fmt_num};
+use crate::common::{CliError, EXIT_OK, fmt_num, print_out, shown};
+use crate::outln;
 use clap::Args;
 use library::{Entry, EntryStatus};
 use serde_json::json;
@@ -49,18 +50,14 @@ fn entry_json(e: &Entry) -> serde_json::Value {
 
 /// Runs `ocp-bake info`.
 pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
-    let bytes = std::fs::read(&args.library).map_err(|source| {
-        CliError::input(
-            library::LibraryError::Read {
-                path: args.library.display().to_string(),
-                source,
-            }
-            .to_string(),
-        )
-    })?;
-    let lib = library::format::from_bytes(&bytes, &args.library.display().to_string())
+    super::guard::input_file("LIB", &args.library)?;
+    // The header and the index first (what `deform` reads), then the entries: a file that is
+    // no library is refused after its first bytes, whatever its size.
+    let lib = library::LibraryFile::open(&args.library)
+        .and_then(library::LibraryFile::into_library)
         .map_err(|e| CliError::input(e.to_string()))?;
-    let version = library::file_version(&bytes).expect("a library that decoded has a header");
+    // open() refuses every other version
+    let version = library::format::FORMAT_VERSION;
     let solved = lib
         .entries
         .iter()
@@ -76,25 +73,39 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
             "failed": lib.entries.len() - solved,
             "entries": lib.entries.iter().map(entry_json).collect::<Vec<_>>(),
         });
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&doc).map_err(|e| CliError::internal(e.to_string()))?
-        );
+        let mut text = serde_json::to_string_pretty(&doc).map_err(|e| CliError::internal(e.to_string()))?;
+        text.push('\n');
+        print_out(&text, "the library's listing")?;
         return Ok(EXIT_OK);
     }
-    println!("library {} (format version {version})", args.library.display());
-    println!(
+    let mut out = String::new();
+    let o = &mut out;
+    outln!(
+        o,
+        "library {} (format version {version})",
+        shown(&args.library.display().to_string())
+    );
+    outln!(
+        o,
         "robot {} (fingerprint {})",
-        lib.robot_name,
+        shown(&lib.robot_name),
         hex(&lib.robot_fingerprint[..8])
     );
-    println!(
+    outln!(
+        o,
         "{} entries: {solved} solved, {} failed",
         lib.entries.len(),
         lib.entries.len() - solved
     );
-    let w = lib.entries.iter().map(|e| e.name.len()).max().unwrap_or(4).max(5);
-    println!(
+    let w = lib
+        .entries
+        .iter()
+        .map(|e| shown(&e.name).len())
+        .max()
+        .unwrap_or(4)
+        .max(5);
+    outln!(
+        o,
         "{:<w$}  {:>5} {:>4} {:<20} {:<34} {:<7} {:>13} {:>10} {:>10}",
         "entry",
         "tf",
@@ -119,9 +130,10 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
         } else {
             "FAILED"
         };
-        println!(
+        outln!(
+            o,
             "{:<w$}  {:>5} {:>4} {:<20} {:<34} {st:<7} {:>13} {:>10} {:>10}",
-            e.name,
+            shown(&e.name),
             p.tf,
             p.intervals,
             p.cost.name(),
@@ -131,8 +143,9 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
             format!("{:.2e}", e.solve.kkt_residual),
         );
         if let EntryStatus::Failed { reason } = &e.status {
-            println!("{:<w$}  reason: {reason}", "");
+            outln!(o, "{:<w$}  reason: {}", "", shown(reason));
         }
     }
+    print_out(&out, "the library's listing")?;
     Ok(EXIT_OK)
 }

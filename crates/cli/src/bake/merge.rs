@@ -1,7 +1,7 @@
 //! `ocp-bake merge A.lib B.lib ... -o ALL.lib`: join shards of one bake
 //! ([`bake::merge_files`](::bake::merge_files)).
 
-use crate::common::{CliError, EXIT_OK};
+use crate::common::{CliError, EXIT_OK, print_out, refuse_same_file};
 use ::bake::output::ensure_writable;
 use ::bake::{BakeSpec, merge_files};
 use clap::Args;
@@ -27,15 +27,33 @@ pub struct MergeArgs {
 
 /// Runs `ocp-bake merge`.
 pub fn run(args: &MergeArgs) -> Result<i32, CliError> {
+    let mut inputs: Vec<(&str, &std::path::Path)> =
+        args.inputs.iter().map(|p| ("LIB", p.as_path())).collect();
+    if let Some(c) = &args.config {
+        inputs.push(("--config", c));
+    }
+    super::guard::input_files(&inputs)?;
+    refuse_same_file(&[("-o", &args.out)], &inputs)?;
     let spec = args.config.as_deref().map(BakeSpec::from_file).transpose()?;
+    if let Some(spec) = &spec {
+        refuse_same_file(
+            &[("-o", &args.out)],
+            &[("the spec's robot file", &spec.robot_path)],
+        )?;
+    }
     ensure_writable(&args.out, "--out")?;
+    // A bake writing the same file would lose this merge, or this merge its checkpoint.
+    let _lock = super::guard::OutputLock::acquire(&args.out, "-o")?;
     let lib = merge_files(&args.inputs, spec.as_ref())?;
     library::write(&args.out, &lib).map_err(|e| CliError::input(e.to_string()))?;
-    println!(
-        "merged {} libraries into {} ({} entries)",
-        args.inputs.len(),
-        args.out.display(),
-        lib.entries.len()
-    );
+    print_out(
+        &format!(
+            "merged {} libraries into {} ({} entries)\n",
+            args.inputs.len(),
+            args.out.display(),
+            lib.entries.len()
+        ),
+        "the report (the library was written)",
+    )?;
     Ok(EXIT_OK)
 }

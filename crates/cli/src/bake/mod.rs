@@ -5,6 +5,7 @@
 //! ([`interrupt`]), the progress bar, the tables and the plot.
 
 pub mod check;
+pub mod guard;
 pub mod info;
 pub mod interrupt;
 pub mod merge;

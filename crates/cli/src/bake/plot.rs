@@ -5,7 +5,9 @@
 //! docs/method.md §4), beside +-tau_max (or, when that is far above the torques, its value in the
 //! legend).
 
-use crate::common::{CliError, EXIT_OK, entry_index, fmt_num, load_robot, write_atomic};
+use crate::common::{
+    CliError, EXIT_OK, entry_index, fmt_num, load_robot, print_out, refuse_same_file, shown, write_atomic,
+};
 use clap::Args;
 use library::{Entry, EntryStatus};
 use plotters::prelude::*;
@@ -70,6 +72,9 @@ pub fn run(args: &PlotArgs) -> Result<i32, CliError> {
             args.out.display()
         )));
     }
+    let inputs = [("LIB", args.library.as_path()), ("--robot", args.robot.as_path())];
+    super::guard::input_files(&inputs)?;
+    refuse_same_file(&[("-o", &args.out)], &inputs)?;
     let arm = load_robot(&args.robot)?;
     let lib = library::read_for_robot(&args.library, &arm.fingerprint(), &arm.name)
         .map_err(|e| CliError::input(e.to_string()))?;
@@ -81,11 +86,14 @@ pub fn run(args: &PlotArgs) -> Result<i32, CliError> {
     draw_into(&mut svg, &fig)
         .map_err(|e| CliError::internal(format!("plot {}: drawing failed: {e}", args.out.display())))?;
     write(&args.out, &svg)?;
-    println!(
-        "plot of entry {i} `{}` written to {}",
-        lib.entries[i].name,
-        args.out.display()
-    );
+    print_out(
+        &format!(
+            "plot of entry {i} `{}` written to {}\n",
+            shown(&lib.entries[i].name),
+            args.out.display()
+        ),
+        "the report (the plot was written)",
+    )?;
     Ok(EXIT_OK)
 }
 

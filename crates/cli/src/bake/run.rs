@@ -5,8 +5,10 @@
 //! checkpoint (`<out>.partial`); `--out` is written once, complete, through a rename;
 //! SIGINT/SIGTERM stop the batch between entries ([`super::interrupt`]).
 
+use super::guard::{OutputLock, input_file};
 use super::interrupt::Interrupt;
-use crate::common::{CliError, EXIT_FAILED, EXIT_OK, fmt_num};
+use crate::common::{CliError, EXIT_FAILED, EXIT_OK, fmt_num, note, print_out, refuse_same_file, shown};
+use crate::outln;
 use ::bake::output::Shard;
 use ::bake::spec::MAX_ITER_LIMIT;
 use ::bake::{Bake, BakeEnd, BakeSpec, Outcome, Progress};
@@ -14,7 +16,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use library::{Entry, EntryStatus};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 /// Flags of a bake (`ocp-bake --config SPEC --out LIB`).
@@ -39,6 +41,10 @@ pub struct BakeArgs {
     /// file this is a fresh bake.
     #[arg(long)]
     pub resume: bool,
+    /// With --resume: drop the entries of --out and its checkpoint that the spec (or the
+    /// shard) no longer defines. Without it such a resume is refused, naming them.
+    #[arg(long, requires = "resume")]
+    pub prune: bool,
     /// Bake only slice I of N (0 <= I < N) of the spec's entries: contiguous, in spec order,
     /// sizes differing by at most one. Join the slices with `ocp-bake merge`.
     #[arg(long, value_name = "I/N", value_parser = Shard::parse)]
@@ -152,8 +158,8 @@ impl Terminal {
 
     fn say(&self, line: &str) {
         match &self.bar {
-            Some(b) => b.suspend(|| eprintln!("{line}")),
-            None => eprintln!("{line}"),
+            Some(b) => b.suspend(|| note(line)),
+            None => note(line),
         }
     }
 }
@@ -186,13 +192,13 @@ impl Progress for Terminal {
                     EntryStatus::Solved => "solved".to_string(),
                     EntryStatus::Failed { reason } => format!("FAILED: {reason}"),
                 };
-                eprintln!(
+                note(&format!(
                     "ocp-bake: {} [{done}/{total}] {} {what} ({} SQP it, {:.2} s; {failed} failed so far)",
                     self.verb,
-                    o.entry.name,
+                    shown(&o.entry.name),
                     o.entry.solve.sqp_iterations,
                     o.timing.wall.as_secs_f64()
-                );
+                ));
             }
         }
     }
@@ -219,15 +225,16 @@ fn secs(d: Duration) -> String {
     format!("{:.3}", d.as_secs_f64())
 }
 
-/// Prints one row per solved entry: the statistics each solve reports.
-fn print_table(outcomes: &[Outcome]) {
+/// One row per solved entry: the statistics each solve reports.
+fn print_table(out: &mut String, outcomes: &[Outcome]) {
     let w = outcomes
         .iter()
-        .map(|o| o.entry.name.len())
+        .map(|o| shown(&o.entry.name).len())
         .max()
         .unwrap_or(4)
         .max(5);
-    println!(
+    outln!(
+        out,
         "{:<w$}  {:<7} {:>5} {:>6} {:>13} {:>10} {:>10} {:>8} {:>8} {:>8} {:>8}",
         "entry",
         "status",
@@ -244,9 +251,10 @@ fn print_table(outcomes: &[Outcome]) {
     for o in outcomes {
         let s = &o.entry.solve;
         let st = if o.solved() { "solved" } else { "FAILED" };
-        println!(
+        outln!(
+            out,
             "{:<w$}  {st:<7} {:>5} {:>6} {:>13} {:>10} {:>10} {:>8} {:>8} {:>8} {:>8}",
-            o.entry.name,
+            shown(&o.entry.name),
             s.sqp_iterations,
             s.qp_iterations,
             fmt_num(s.objective, 6),
@@ -261,13 +269,14 @@ fn print_table(outcomes: &[Outcome]) {
 }
 
 /// The closing summary of a set of entries: counts, worst residuals, failures with reasons.
-pub fn print_summary(entries: &[Entry]) {
+pub fn print_summary(out: &mut String, entries: &[Entry]) {
     let solved: Vec<&Entry> = entries
         .iter()
         .filter(|e| e.status == EntryStatus::Solved)
         .collect();
     let failed = entries.len() - solved.len();
-    println!(
+    outln!(
+        out,
         "{} entries: {} solved, {failed} failed",
         entries.len(),
         solved.len()
@@ -276,22 +285,43 @@ pub fn print_summary(entries: &[Entry]) {
         solved
             .iter()
             .max_by(|a, b| f(a).total_cmp(&f(b)))
-            .map(|e| (f(e), e.name.clone()))
+            .map(|e| (f(e), shown(&e.name)))
     };
     if let Some((v, n)) = worst(|e| e.solve.max_defect) {
-        println!("worst max defect: {v:.3e} ({n})");
+        outln!(out, "worst max defect: {v:.3e} ({n})");
     }
     if let Some((v, n)) = worst(|e| e.solve.kkt_residual) {
-        println!("worst KKT residual (relative): {v:.3e} ({n})");
+        outln!(out, "worst KKT residual (relative): {v:.3e} ({n})");
     }
     if let Some((v, n)) = worst(|e| e.solve.sqp_iterations as f64) {
-        println!("most SQP iterations: {v} ({n})");
+        outln!(out, "most SQP iterations: {v} ({n})");
     }
     for e in entries {
         if let EntryStatus::Failed { reason } = &e.status {
-            println!("failed: {}: {reason}", e.name);
+            outln!(out, "failed: {}: {}", shown(&e.name), shown(reason));
         }
     }
+}
+
+/// The checks of a bake's files before any work: the spec and the robot file are regular
+/// files, neither is the output or its checkpoint, and no other `ocp-bake` writes the output
+/// (the lock is held until the returned value drops). `robot` is `None` before the spec is
+/// read (then only the spec is checked); any kind of bake calls this with its own files.
+pub fn guard_files(config: &Path, robot: Option<&Path>, out: &Path) -> Result<Option<OutputLock>, CliError> {
+    let checkpoint = ::bake::checkpoint::path_for(out);
+    let outputs = [("--out", out), ("--out's checkpoint", checkpoint.as_path())];
+    let Some(robot) = robot else {
+        input_file("--config", config)?;
+        refuse_same_file(&outputs, &[("--config", config)])?;
+        return Ok(None);
+    };
+    input_file("the spec's robot file", robot)?;
+    refuse_same_file(
+        &outputs,
+        &[("--config", config), ("the spec's robot file", robot)],
+    )?;
+    ::bake::output::ensure_writable(out, "--out")?;
+    OutputLock::acquire(out, "--out").map(Some)
 }
 
 /// Runs a bake.
@@ -302,20 +332,44 @@ pub fn run(args: &BakeArgs) -> Result<i32, CliError> {
         ));
     };
     let t0 = Instant::now();
+    // From here to the batch's end a closed progress stream must not kill the bake.
+    crate::common::ignore_sigpipe();
+    guard_files(config, None, out)?;
+    // A large grid takes seconds to expand and check: say how large first.
+    if let Ok(n) = ::bake::spec::entry_count(config) {
+        note(&format!(
+            "ocp-bake: {}: {n} entries; expanding and checking them",
+            config.display()
+        ));
+    }
     let mut spec = BakeSpec::from_file(config)?;
+    let _lock = guard_files(config, Some(&spec.robot_path), out)?;
     args.limits.apply(&mut spec);
     let jobs = jobs_or_default(args.jobs);
+    note(&format!(
+        "ocp-bake: {}: {} entries; planning",
+        spec.path.display(),
+        spec.entries.len()
+    ));
     let plan = Bake::new(&spec, out)
         .jobs(jobs)
         .resume(args.resume)
+        .prune(args.prune)
         .shard(args.shard)
         .checkpoint_every(args.checkpoint_every)
         .plan()?;
     if let Some(partial) = plan.stale_checkpoint() {
-        eprintln!(
+        note(&format!(
             "ocp-bake: note: {} holds entries of an interrupted bake; this fresh bake does not use them and replaces the file (pass --resume to use it)",
             partial.display()
-        );
+        ));
+    }
+    if !plan.dropped().is_empty() {
+        note(&format!(
+            "ocp-bake: note: --prune: dropping {} entries of the resumed files that this spec (and shard) does not define ({})",
+            plan.dropped().len(),
+            ::bake::resume::some_names(plan.dropped())
+        ));
     }
     let range = plan.range();
     let selected = range.len();
@@ -329,11 +383,13 @@ pub fn run(args: &BakeArgs) -> Result<i32, CliError> {
             spec.entries.len()
         )
     });
-    eprintln!(
+    note(&format!(
         "ocp-bake: {}: {selected} entries{shard_note}; solving {} on {jobs} threads",
         spec.path.display(),
         plan.to_solve()
-    );
+    ));
+    // The report goes to stdout at once at the end, checked: a lost report is exit 1.
+    let mut report_text = String::new();
     if args.resume {
         let from = if plan.sources().is_empty() {
             out.display().to_string()
@@ -344,7 +400,7 @@ pub fn run(args: &BakeArgs) -> Result<i32, CliError> {
                 .collect::<Vec<_>>()
                 .join(" and ")
         };
-        println!("reused {} entries from {from}", plan.reused());
+        outln!(report_text, "reused {} entries from {from}", plan.reused());
     }
 
     let interrupt = Interrupt::install();
@@ -386,33 +442,37 @@ pub fn run(args: &BakeArgs) -> Result<i32, CliError> {
     let outcomes = &report.outcomes;
     let lib = &report.library;
     let reused = report.reused;
+    let o = &mut report_text;
     if !outcomes.is_empty() {
-        print_table(outcomes);
-        println!();
+        print_table(o, outcomes);
+        outln!(o);
     }
     if outcomes.len() == 1 {
-        let o = &outcomes[0];
-        let p = &o.entry.problem;
-        println!(
+        let e = &outcomes[0].entry;
+        let p = &e.problem;
+        outln!(
+            o,
             "problem {}: tf = {} s, N = {}, cost {}, start {:?}, end {:?}",
-            o.entry.name,
+            shown(&e.name),
             p.tf,
             p.intervals,
             p.cost.name(),
             p.start,
             p.end
         );
-        println!("status: {}", o.entry.solve.status);
+        outln!(o, "status: {}", shown(&e.solve.status));
     }
-    print_summary(&lib.entries);
-    if let Some(o) = outcomes.iter().max_by_key(|o| o.timing.wall) {
-        println!(
+    print_summary(o, &lib.entries);
+    if let Some(s) = outcomes.iter().max_by_key(|s| s.timing.wall) {
+        outln!(
+            o,
             "slowest entry: {} ({:.2} s)",
-            o.entry.name,
-            o.timing.wall.as_secs_f64()
+            shown(&s.entry.name),
+            s.timing.wall.as_secs_f64()
         );
     }
-    println!(
+    outln!(
+        o,
         "wrote {} ({} entries, {reused} reused, {} solved now) in {:.1} s ({:.1} s solving on {jobs} threads)",
         out.display(),
         lib.entries.len(),
@@ -425,6 +485,10 @@ pub fn run(args: &BakeArgs) -> Result<i32, CliError> {
         .iter()
         .filter(|e| e.status != EntryStatus::Solved)
         .count();
+    print_out(
+        &report_text,
+        &format!("the report (the library {} was written)", out.display()),
+    )?;
     Ok(if failed > 0 && (args.strict || failed == lib.entries.len()) {
         EXIT_FAILED
     } else {

@@ -2,7 +2,7 @@
 
 use clap::{Parser, Subcommand};
 use cli::bake;
-use cli::common::{default_sigpipe, exit_with};
+use cli::common::{CliError, default_sigpipe, exit_with, stdout_open};
 
 /// Bake optimal trajectories (Hermite-Simpson collocation solved by SQP on Clarabel) into a library.
 ///
@@ -33,7 +33,7 @@ Exit codes:
   1  internal error (a bug, or an environment fault not caused by the input)
   2  bad input: flags, spec, library file, unwritable output (one line on stderr, nothing written)
   3  `check` found drift; or a bake had failed entries: all of them, or any with --strict
-  130, 143  stopped by SIGINT, SIGTERM: the finished entries are in LIB.partial, --out is
+  130, 143, 129  stopped by SIGINT, SIGTERM, SIGHUP: the finished entries are in LIB.partial, --out is
      untouched; the same command with --resume goes on (a second signal stops at once)
 
 What each kind of fault does: README.md, section \"Failure behaviour\"."
@@ -61,6 +61,14 @@ enum Command {
 
 fn main() {
     default_sigpipe();
+    if !stdout_open() {
+        exit_with(
+            "ocp-bake",
+            Err(CliError::internal(
+                "stdout is closed, so the report would be lost; redirect it instead (e.g. > report.txt or > /dev/null)",
+            )),
+        );
+    }
     let cli = Cli::parse();
     let result = match &cli.command {
         Some(Command::Robot(a)) => cli::robot_cmd::run(a),

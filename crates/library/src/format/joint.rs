@@ -23,9 +23,10 @@ pub fn is_joint_library(bytes: &[u8]) -> bool {
 pub fn is_joint_library_file(path: &Path) -> bool {
     use std::io::Read;
     let mut head = [0u8; 8];
-    std::fs::File::open(path)
-        .and_then(|mut f| f.read_exact(&mut head))
-        .is_ok()
+    super::regular_file(path).is_ok()
+        && std::fs::File::open(path)
+            .and_then(|mut f| f.read_exact(&mut head))
+            .is_ok()
         && is_joint_library(&head)
 }
 
@@ -112,10 +113,12 @@ pub fn from_bytes(bytes: &[u8], path: &str) -> Result<JointLibrary, LibraryError
 
 /// Reads a joint-space library file.
 pub fn read(path: &Path) -> Result<JointLibrary, LibraryError> {
-    let bytes = std::fs::read(path).map_err(|source| LibraryError::Read {
+    let read_err = |source| LibraryError::Read {
         path: path.display().to_string(),
         source,
-    })?;
+    };
+    super::regular_file(path).map_err(read_err)?;
+    let bytes = std::fs::read(path).map_err(read_err)?;
     from_bytes(&bytes, &path.display().to_string())
 }
 

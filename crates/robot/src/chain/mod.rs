@@ -223,7 +223,7 @@ impl<T: Scalar + Copy> Data<T> {
 /// is then read exactly as before; an unreadable or malformed file answers `false` and is
 /// reported by the planar3 reader.
 pub fn is_chain_file(path: &std::path::Path) -> bool {
-    std::fs::read_to_string(path)
+    crate::config::read_text(path)
         .ok()
         .and_then(|t| t.parse::<toml::Table>().ok())
         .is_some_and(|t| t.contains_key("urdf"))

@@ -198,7 +198,7 @@ impl Chain {
     /// Reads the overlay at `path`, the URDF it names, and builds the chain.
     pub fn from_file(path: &Path) -> Result<Self, ChainError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ChainError::Io {
+        let text = crate::config::read_text(path).map_err(|source| ChainError::Io {
             path: origin.clone(),
             source,
         })?;
@@ -208,7 +208,7 @@ impl Chain {
         })?;
         let urdf_path = path.parent().unwrap_or(Path::new(".")).join(&overlay.urdf);
         let upath = urdf_path.display().to_string();
-        let xml = std::fs::read_to_string(&urdf_path).map_err(|source| ChainError::Io {
+        let xml = crate::config::read_text(&urdf_path).map_err(|source| ChainError::Io {
             path: upath.clone(),
             source,
         })?;
