@@ -29,7 +29,7 @@ mod point;
 mod problem;
 mod solution;
 
-pub use joint::{JointProblem, JointState, JointTrajectory};
+pub use joint::{JointCollocation, JointProblem, JointResiduals, JointSolution, JointState, JointTrajectory};
 pub use nlp::Collocation;
 pub use problem::{BoundaryState, CostKind, DEFAULT_INTERVALS, FREE_TF_FACTORS, OcpProblem, ProblemError};
 pub use solution::{OcpSolution, Residuals, SolveError, Trajectory, solve_ocp};

@@ -104,6 +104,24 @@ pub enum ProblemError {
         /// The robot's joints.
         dof: usize,
     },
+    /// The joint-space NLP is compiled for chains of 1 to `max` joints.
+    #[error("the robot has {dof} joints; the joint-space optimiser handles 1 to {max}")]
+    UnsupportedDof {
+        /// The robot's joints.
+        dof: usize,
+        /// The largest supported number.
+        max: usize,
+    },
+    /// A joint-space boundary state violates a limit of the robot (no trajectory can meet it).
+    #[error("the {which} state of joint {joint}: {what}; move it inside the robot's limits")]
+    OutsideLimits {
+        /// "start" or "end".
+        which: &'static str,
+        /// The joint's name.
+        joint: String,
+        /// The value and the limit.
+        what: String,
+    },
 }
 
 impl OcpProblem {

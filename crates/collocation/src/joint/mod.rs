@@ -6,9 +6,35 @@
 //! joint-space library entry stores and what the online stage deforms. The arrays are flat
 //! (node-major, `dof` values per node), so that the online path reads them without
 //! allocating.
+//!
+//! [`JointCollocation`] is the NLP itself (an [`sqp::Nlp`]), [`JointSolution`] its result.
+//!
+//! ```no_run
+//! use collocation::joint::{JointCollocation, JointProblem};
+//! use robot::Chain;
+//! use sqp::SqpSettings;
+//!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let panda = Chain::from_file("robots/panda.toml".as_ref())?;
+//! let nlp = JointCollocation::new(&panda, JointProblem::panda_reach())?;
+//! let sol = nlp.solve(SqpSettings::default())?;
+//! assert!(sol.is_solved(1e-8));
+//! println!("J = {}, {} iterations", sol.residuals.objective, sol.sqp.stats.iterations);
+//! # Ok(())
+//! # }
+//! ```
 
-use crate::problem::{CostKind, ProblemError};
+mod kernel;
+mod nlp;
+mod solution;
+
+pub use kernel::MAX_JOINT_DOF;
+pub use nlp::JointCollocation;
+pub use solution::{JointResiduals, JointSolution};
+
+use crate::problem::{CostKind, DEFAULT_INTERVALS, ProblemError};
 use serde::{Deserialize, Serialize};
+use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
 /// A joint-space boundary state: positions q (n) and velocities qdot (n).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -50,6 +76,53 @@ pub struct JointProblem {
 }
 
 impl JointProblem {
+    /// The reference motion `panda-reach` of docs/robots.md (for robots/panda.toml): tf = 0.8 s
+    /// from rest at q0 = (0, -pi/4, 0, -3pi/4, 0, pi/2, pi/4) to q = (1.0, -0.35, 0, -2.2, 0,
+    /// 1.9, pi/4) moving at qdot = (1.2, 0.6, 0, 0.6, 0, 0, 0), effort above gravity, N = 40.
+    pub fn panda_reach() -> Self {
+        JointProblem {
+            start: JointState::at_rest(vec![
+                0.0,
+                -FRAC_PI_4,
+                0.0,
+                -3.0 * FRAC_PI_4,
+                0.0,
+                FRAC_PI_2,
+                FRAC_PI_4,
+            ]),
+            end: JointState {
+                q: vec![1.0, -0.35, 0.0, -2.2, 0.0, 1.9, FRAC_PI_4],
+                qd: vec![1.2, 0.6, 0.0, 0.6, 0.0, 0.0, 0.0],
+            },
+            tf: 0.8,
+            cost: CostKind::EffortAboveGravity,
+            intervals: DEFAULT_INTERVALS,
+        }
+    }
+
+    /// The reference motion `ur5-reach` of docs/robots.md (for robots/ur5.toml): tf = 0.8 s from
+    /// rest at q0 = (0, -pi/2, pi/2, -pi/2, -pi/2, 0) to q = (1.2, -1.1, 1.1, -1.5, -pi/2, 0)
+    /// moving at qdot = (1.8, 0.6, -0.6, 0, 0, 0), effort above gravity, N = 40.
+    pub fn ur5_reach() -> Self {
+        JointProblem {
+            start: JointState::at_rest(vec![0.0, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0]),
+            end: JointState {
+                q: vec![1.2, -1.1, 1.1, -1.5, -PI / 2.0, 0.0],
+                qd: vec![1.8, 0.6, -0.6, 0.0, 0.0, 0.0],
+            },
+            tf: 0.8,
+            cost: CostKind::EffortAboveGravity,
+            intervals: DEFAULT_INTERVALS,
+        }
+    }
+
+    /// The same problem on another grid.
+    #[must_use]
+    pub fn with_intervals(mut self, n: usize) -> Self {
+        self.intervals = n;
+        self
+    }
+
     /// Number of joints.
     pub fn dof(&self) -> usize {
         self.start.dof()
