@@ -444,6 +444,17 @@ def solve(nlp, prob):
     res = run_once(nlp, start, end, prob["tf"])
     if res.get("z") is not None:
         res["nodes"] = np.asarray(res["z"]).reshape(nlp.n + 1, nlp.nz)
+    try:
+        st = nlp.solver.stats()
+        # where the solve's time goes: CasADi's function evaluations (the Lagrangian Hessian of
+        # the expanded graph dominates) and the rest (the solver's own linear algebra)
+        parts = {k[len("t_wall_"):]: v for k, v in st.items()
+                 if k.startswith("t_wall_nlp_") and isinstance(v, float) and v > 0}
+        if parts:
+            rest = st["t_wall_total"] - sum(parts.values())
+            res["phases"] = " ".join(f"{k} {v * 1e3:.1f}" for k, v in parts.items()) + f" solver {rest * 1e3:.1f}"
+    except (RuntimeError, KeyError):
+        pass
     return res
 
 
@@ -473,17 +484,31 @@ def limit_figures(chain, nlp, nodes, tol=1e-6):
 # ---------------------------------------------------------------------------------------------
 
 
+def ipopt_version():
+    """IPOPT's and its linear solver's versions, from the banner of a one-variable solve in a child
+    process (IPOPT prints it to the C stdout, which Python cannot capture in-process)."""
+    code = ("import casadi as ca; x = ca.SX.sym('x'); "
+            "ca.nlpsol('s', 'ipopt', {'x': x, 'f': x**2}, {'ipopt': {'print_level': 5}, 'print_time': False})(x0=1)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout
+    for line in out.splitlines():
+        if line.startswith("This is Ipopt version"):
+            return line[len("This is "):].strip().rstrip(".")
+    return "IPOPT (version not reported)"
+
+
 def golden_mode(a):
     """Both problems at N = 20/40/80 by IPOPT (expand, MUMPS, tol 1e-8): objectives into a JSON file
     for the Rust test, well-posedness figures as Markdown."""
     out = {
         "what": "Objectives of the joint-space reference problems by IPOPT on the same Hermite-Simpson NLP "
-                "(scripts/compare-ipopt --joint --golden; dynamics in CasADi from Pinocchio's URDF data, "
+                "(scripts/compare-ipopt --joint-golden; dynamics in CasADi from Pinocchio's URDF data, "
                 "independent of the Rust code)",
         "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d"),
+        "generated": provenance(),
         "casadi": ca.__version__,
-        "ipopt": "CasADi's bundled IPOPT, MUMPS, expand: true, tol = constr_viol_tol = %g" % a.tol,
-        "initial_guess": f"q, qd linear in time; tau {a.tau_guess}",
+        "pinocchio": __import__("pinocchio").__version__,
+        "ipopt": f"{ipopt_version()}; expand: true, tol = constr_viol_tol = {a.tol:g}",
+        "initial_guess": "q, qd linear in time; tau " + ("G(q) of the guess" if a.tau_guess == "gravity" else "zero"),
         "problems": {},
     }
     lines = [f"## Joint-space reference problems by IPOPT: {provenance()}", ""]
@@ -512,7 +537,7 @@ def golden_mode(a):
             iv, it = int(np.argmax(vel)), int(np.argmax(tor))
             objectives[n] = res["objective"]
             entry["intervals"][str(n)] = {
-                "objective": float(f"{res['objective']:.12e}"),
+                "objective": res["objective"],
                 "iterations": res["iterations"],
                 "t_wall_total_s": round(res["t_wall"], 4),
                 "max_violation": float(f"{res['max_violation']:.2e}"),
@@ -610,8 +635,9 @@ def side_by_side_mode(a):
         e = runs[s][-1].get("error")
         if e:
             print(f"- {s}: {e}")
-    if ours and ours[-1]["phases"]:
-        print(f"- ours, phases of the last solve (ms): {ours[-1]['phases']}")
+    for s in setups:
+        if runs[s][-1].get("phases"):
+            print(f"- {s}, phases of the last solve (ms): {runs[s][-1]['phases']}")
     if a.ours_z:
         z = np.loadtxt(a.ours_z).reshape(-1)
         for s in setups:
