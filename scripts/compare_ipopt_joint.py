@@ -6,8 +6,9 @@ The dynamics are written here from scratch on purpose: Pinocchio only reads the 
 placements, axes, inertias, limits; the fingers locked as robots/panda.toml says) and checks the
 result numerically; the articulated-body algorithm (Featherstone's ABA, forward dynamics) and the
 recursive Newton-Euler algorithm (RNEA, for G(q)) are written below in CasADi SX from those
-constants, with the overlay's armature on M's diagonal and F = b qd + kc tanh(qd / v_s). Nothing
-here reads the Rust code, so agreement of the optima also checks the Rust chain dynamics.
+constants, with the overlay's armature on M's diagonal and F = b qd + kc tanh(qd / v_s)
+(`pinocchio.casadi` is not in the PyPI wheel of pin 4.1.0). Nothing here reads the Rust code, so
+agreement of the optima also checks the Rust chain dynamics.
 
 Run through `scripts/compare-ipopt --joint`, which sets up the virtual environment (CasADi and
 Pinocchio from PyPI). Modes:
