@@ -52,19 +52,31 @@ pub(crate) trait PointKernel: std::fmt::Debug {
     ) -> Result<(), EvalError>;
 }
 
-/// The kernel for a chain of `n` joints: `N3 = 3n`, `H3 = N3 (N3 + 1) / 2`, `N1 = n`,
+/// The kernel for a chain of `n` joints: `N2 = 2n`, `H2 = N2 (N2 + 1) / 2`, `N1 = n`,
 /// `H1 = n (n + 1) / 2`.
 #[derive(Debug)]
-struct Kernel<const N3: usize, const H3: usize, const N1: usize, const H1: usize> {
+struct Kernel<const N2: usize, const H2: usize, const N1: usize, const H1: usize> {
     model: Model,
+    /// The same chain without gravity: `rnea` on it at qdot = 0 is M(q) qddot.
+    weightless: Model,
     cost: CostKind,
     n: usize,
     d0: Data<f64>,
-    d1: Data<DualSVec64<N3>>,
-    d2: Data<Jet2<N3, H3>>,
+    /// First derivatives over (q, qdot).
+    d1: Data<DualSVec64<N2>>,
+    /// Second derivatives over (q, qdot).
+    d2: Data<Jet2<N2, H2>>,
+    /// First derivatives over q (of M(q) y).
+    dm: Data<DualSVec64<N1>>,
+    /// Second derivatives over q (of G(q)).
     dg: Data<Jet2<N1, H1>>,
-    x1: Vec<DualSVec64<N3>>,
-    x2: Vec<Jet2<N3, H3>>,
+    x1: Vec<DualSVec64<N2>>,
+    a1: Vec<DualSVec64<N2>>,
+    x2: Vec<Jet2<N2, H2>>,
+    a2: Vec<Jet2<N2, H2>>,
+    xm: Vec<DualSVec64<N1>>,
+    ym: Vec<DualSVec64<N1>>,
+    zm: Vec<DualSVec64<N1>>,
     xg: Vec<Jet2<N1, H1>>,
     /// tau - F(qdot) for the f64 ABA.
     tau_f: Vec<f64>,
@@ -72,7 +84,7 @@ struct Kernel<const N3: usize, const H3: usize, const N1: usize, const H1: usize
     chol: Vec<f64>,
     /// M^-1 (row-major n x n).
     minv: Vec<f64>,
-    /// dID/dX, row-major n x 3n.
+    /// dID/d(q, qdot), row-major n x 2n.
     did: Vec<f64>,
     /// Weighted Hessian of ID (dense 3n x 3n) and the product with dX.
     hid: Vec<f64>,
@@ -86,8 +98,8 @@ pub(crate) fn new_kernel(model: &Model, cost: CostKind) -> Result<Box<dyn PointK
     macro_rules! k {
         ($n:literal) => {
             Box::new(Kernel::<
-                { 3 * $n },
-                { 3 * $n * (3 * $n + 1) / 2 },
+                { 2 * $n },
+                { 2 * $n * (2 * $n + 1) / 2 },
                 $n,
                 { $n * ($n + 1) / 2 },
             >::new(model, cost))
@@ -111,28 +123,37 @@ pub(crate) fn new_kernel(model: &Model, cost: CostKind) -> Result<Box<dyn PointK
     })
 }
 
-impl<const N3: usize, const H3: usize, const N1: usize, const H1: usize> Kernel<N3, H3, N1, H1> {
+impl<const N2: usize, const H2: usize, const N1: usize, const H1: usize> Kernel<N2, H2, N1, H1> {
     fn new(model: &Model, cost: CostKind) -> Self {
         let n = model.nq();
-        debug_assert_eq!(N3, 3 * n);
+        debug_assert_eq!(N2, 2 * n);
         debug_assert_eq!(N1, n);
+        let mut weightless = model.clone();
+        weightless.gravity = [0.0; 3];
         Kernel {
             model: model.clone(),
+            weightless,
             cost,
             n,
             d0: Data::new(model),
             d1: Data::new(model),
             d2: Data::new(model),
+            dm: Data::new(model),
             dg: Data::new(model),
-            x1: vec![DualSVec64::from_re(0.0); N3],
-            x2: vec![Jet2::cst(0.0); N3],
+            x1: vec![DualSVec64::from_re(0.0); N2],
+            a1: vec![DualSVec64::from_re(0.0); N1],
+            x2: vec![Jet2::cst(0.0); N2],
+            a2: vec![Jet2::cst(0.0); N1],
+            xm: vec![DualSVec64::from_re(0.0); N1],
+            ym: vec![DualSVec64::from_re(0.0); N1],
+            zm: vec![DualSVec64::from_re(0.0); N1],
             xg: vec![Jet2::cst(0.0); N1],
             tau_f: vec![0.0; n],
             chol: vec![0.0; n * n],
             minv: vec![0.0; n * n],
-            did: vec![0.0; n * N3],
-            hid: vec![0.0; N3 * N3],
-            hdx: vec![0.0; N3 * N3],
+            did: vec![0.0; n * N2],
+            hid: vec![0.0; 9 * n * n],
+            hdx: vec![0.0; 9 * n * n],
             y: vec![0.0; n],
         }
     }
@@ -234,8 +255,8 @@ fn finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
-impl<const N3: usize, const H3: usize, const N1: usize, const H1: usize> PointKernel
-    for Kernel<N3, H3, N1, H1>
+impl<const N2: usize, const H2: usize, const N1: usize, const H1: usize> PointKernel
+    for Kernel<N2, H2, N1, H1>
 {
     fn eval0(&mut self, z: &[f64], val: &mut [f64]) -> Result<(), EvalError> {
         let n = self.n;
@@ -259,35 +280,39 @@ impl<const N3: usize, const H3: usize, const N1: usize, const H1: usize> PointKe
 
     fn eval1(&mut self, z: &[f64], val: &mut [f64], grad: &mut [f64]) -> Result<(), EvalError> {
         let n = self.n;
+        let nz = 3 * n;
         self.eval0(z, val)?;
-        for i in 0..N3 {
-            let x = if i < 2 * n { z[i] } else { val[i - 2 * n] };
-            self.x1[i] = DualSVec64::from_re(x).derivative(i);
+        // dID/d(q, qdot) at X = (q, qdot, a), and M = dID/dqddot by CRBA
+        for i in 0..N2 {
+            self.x1[i] = DualSVec64::from_re(z[i]).derivative(i);
         }
-        let (q, rest) = self.x1.split_at(n);
-        let (qd, qdd) = rest.split_at(n);
-        chain::inverse_dynamics(&self.model, &mut self.d1, q, qd, qdd);
+        for i in 0..n {
+            self.a1[i] = DualSVec64::from_re(val[i]);
+        }
+        let (q, qd) = self.x1.split_at(n);
+        chain::inverse_dynamics(&self.model, &mut self.d1, q, qd, &self.a1);
         for k in 0..n {
-            let row = &mut self.did[k * N3..(k + 1) * N3];
+            let row = &mut self.did[k * N2..(k + 1) * N2];
             match &self.d1.tau[k].eps.0 {
                 Some(e) => row.copy_from_slice(e.as_slice()),
                 None => row.fill(0.0),
             }
         }
-        let did = std::mem::take(&mut self.did);
-        let inverted = self.invert(|r, c| did[r * N3 + 2 * n + c]);
-        self.did = did;
+        chain::crba(&self.model, &mut self.d0, &z[..n]);
+        let m = std::mem::take(&mut self.d0.m);
+        let inverted = self.invert(|r, c| m[r * n + c]);
+        self.d0.m = m;
         inverted?;
         for m in 0..n {
-            let row = &mut grad[m * N3..(m + 1) * N3];
-            for c in 0..2 * n {
+            let row = &mut grad[m * nz..(m + 1) * nz];
+            for c in 0..N2 {
                 row[c] = -(0..n)
-                    .map(|k| self.minv[m * n + k] * self.did[k * N3 + c])
+                    .map(|k| self.minv[m * n + k] * self.did[k * N2 + c])
                     .sum::<f64>();
             }
-            row[2 * n..].copy_from_slice(&self.minv[m * n..(m + 1) * n]);
+            row[N2..].copy_from_slice(&self.minv[m * n..(m + 1) * n]);
         }
-        val[n] = self.cost(z, Some(&mut grad[n * N3..(n + 1) * N3]));
+        val[n] = self.cost(z, Some(&mut grad[n * nz..(n + 1) * nz]));
         if finite(val) && finite(grad) {
             Ok(())
         } else {
@@ -305,65 +330,73 @@ impl<const N3: usize, const H3: usize, const N1: usize, const H1: usize> PointKe
         out: &mut [f64],
     ) -> Result<(), EvalError> {
         let n = self.n;
-        out[..N3 * N3].fill(0.0);
+        out[..9 * n * n].fill(0.0);
+        let nz = 3 * n;
         if w.iter().any(|&v| v != 0.0) {
             // y = M^-1 w (M^-1 is da/dtau, the last n columns of the a rows of grad)
             for k in 0..n {
-                self.y[k] = (0..n).map(|m| grad[k * N3 + 2 * n + m] * w[m]).sum();
+                self.y[k] = (0..n).map(|m| grad[k * nz + 2 * n + m] * w[m]).sum();
             }
-            for i in 0..N3 {
-                let x = if i < 2 * n { z[i] } else { val[i - 2 * n] };
-                self.x2[i] = Jet2::var(x, i);
+            // The Hessian of y^T ID over X = (q, qdot, qddot): ID is affine in qddot, so the
+            // (qdot, qddot) and (qddot, qddot) blocks vanish and the (q, qddot) block is
+            // d(M(q) y)/dq; the rest comes from jets over (q, qdot) at qddot = a.
+            for i in 0..N2 {
+                self.x2[i] = Jet2::var(z[i], i);
             }
-            let (q, rest) = self.x2.split_at(n);
-            let (qd, qdd) = rest.split_at(n);
-            chain::inverse_dynamics(&self.model, &mut self.d2, q, qd, qdd);
-            // hid = sum_k y_k d2 ID_k / dX2 (dense, symmetric)
-            let mut packed = [0.0; H3];
+            for i in 0..n {
+                self.a2[i] = Jet2::cst(val[i]);
+            }
+            let (q, qd) = self.x2.split_at(n);
+            chain::inverse_dynamics(&self.model, &mut self.d2, q, qd, &self.a2);
+            let mut packed = [0.0; H2];
             for k in 0..n {
                 let (yk, h) = (self.y[k], &self.d2.tau[k].h);
                 for (p, v) in packed.iter_mut().zip(h) {
                     *p += yk * v;
                 }
             }
+            self.hid.fill(0.0);
             let mut p = 0;
-            for r in 0..N3 {
-                for c in r..N3 {
-                    self.hid[r * N3 + c] = packed[p];
-                    self.hid[c * N3 + r] = packed[p];
+            for r in 0..N2 {
+                for c in r..N2 {
+                    self.hid[r * nz + c] = packed[p];
+                    self.hid[c * nz + r] = packed[p];
                     p += 1;
                 }
             }
-            // dX/dz: identity on (q, qdot), the a rows of grad for qddot
-            let dx = |r: usize, c: usize| {
-                if r < 2 * n {
-                    (r == c) as u8 as f64
-                } else {
-                    grad[(r - 2 * n) * N3 + c]
-                }
-            };
-            // hdx = hid dX
-            for r in 0..N3 {
-                for c in 0..N3 {
-                    let mut s = if c < 2 * n { self.hid[r * N3 + c] } else { 0.0 };
-                    for m in 0..n {
-                        s += self.hid[r * N3 + 2 * n + m] * grad[m * N3 + c];
+            for i in 0..n {
+                self.xm[i] = DualSVec64::from_re(z[i]).derivative(i);
+                self.ym[i] = DualSVec64::from_re(self.y[i]);
+                self.zm[i] = DualSVec64::from_re(0.0);
+            }
+            chain::rnea(&self.weightless, &mut self.dm, &self.xm, &self.zm, &self.ym);
+            for b in 0..n {
+                if let Some(e) = &self.dm.tau[b].eps.0 {
+                    for a in 0..n {
+                        self.hid[a * nz + 2 * n + b] = e[a];
+                        self.hid[(2 * n + b) * nz + a] = e[a];
                     }
-                    self.hdx[r * N3 + c] = s;
+                }
+            }
+            // hdx = hid dX, dX = dX/dz: identity on (q, qdot), the a rows of grad for qddot
+            for r in 0..nz {
+                for c in 0..nz {
+                    let mut s = if c < 2 * n { self.hid[r * nz + c] } else { 0.0 };
+                    for m in 0..n {
+                        s += self.hid[r * nz + 2 * n + m] * grad[m * nz + c];
+                    }
+                    self.hdx[r * nz + c] = s;
                 }
             }
             // out = -dX^T hdx
-            for r in 0..N3 {
-                for c in r..N3 {
-                    let mut s = 0.0;
-                    if r < 2 * n {
-                        s += self.hdx[r * N3 + c];
-                    }
+            for r in 0..nz {
+                for c in r..nz {
+                    let mut s = if r < 2 * n { self.hdx[r * nz + c] } else { 0.0 };
                     for m in 0..n {
-                        s += dx(2 * n + m, r) * self.hdx[(2 * n + m) * N3 + c];
+                        s += grad[m * nz + r] * self.hdx[(2 * n + m) * nz + c];
                     }
-                    out[r * N3 + c] = -s;
-                    out[c * N3 + r] = -s;
+                    out[r * nz + c] = -s;
+                    out[c * nz + r] = -s;
                 }
             }
         }
@@ -372,7 +405,7 @@ impl<const N3: usize, const H3: usize, const N1: usize, const H1: usize> PointKe
             match self.cost {
                 CostKind::Effort => {
                     for l in 0..n {
-                        out[(2 * n + l) * N3 + 2 * n + l] += 2.0 * wl;
+                        out[(2 * n + l) * nz + 2 * n + l] += 2.0 * wl;
                     }
                 }
                 CostKind::EffortAboveGravity => {
@@ -383,17 +416,17 @@ impl<const N3: usize, const H3: usize, const N1: usize, const H1: usize> PointKe
                         let ri = tau[i] - gi.re;
                         for a in 0..n {
                             for b in 0..n {
-                                out[a * N3 + b] += wl * 2.0 * (gi.g[a] * gi.g[b] - ri * gi.hess(a, b));
+                                out[a * nz + b] += wl * 2.0 * (gi.g[a] * gi.g[b] - ri * gi.hess(a, b));
                             }
-                            out[a * N3 + 2 * n + i] -= wl * 2.0 * gi.g[a];
-                            out[(2 * n + i) * N3 + a] -= wl * 2.0 * gi.g[a];
+                            out[a * nz + 2 * n + i] -= wl * 2.0 * gi.g[a];
+                            out[(2 * n + i) * nz + a] -= wl * 2.0 * gi.g[a];
                         }
-                        out[(2 * n + i) * N3 + 2 * n + i] += 2.0 * wl;
+                        out[(2 * n + i) * nz + 2 * n + i] += 2.0 * wl;
                     }
                 }
             }
         }
-        if finite(&out[..N3 * N3]) {
+        if finite(&out[..9 * n * n]) {
             Ok(())
         } else {
             Err(EvalError::NonFinite("joint-space Hessian"))
