@@ -28,11 +28,16 @@
 //! ```
 
 mod algorithms;
+mod ik;
 mod urdf;
 
 pub use algorithms::{
     aba, coriolis, crba, forward_kinematics, friction, gravity, inverse_dynamics, jacobian, jdot_qdot,
     nonlinear_effects, rnea,
+};
+pub use ik::{
+    ChainIkError, IkSettings, inverse_kinematics, joint_velocity, pose_error, pose_from_xyz_rpy,
+    rotation_vector,
 };
 pub use urdf::{Chain, ChainError, TrackingGains};
 
