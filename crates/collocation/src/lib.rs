@@ -1,7 +1,8 @@
 //! The offline stage of the paper (§III): the optimal control problem (3) in task-space state,
 //! transcribed by Hermite-Simpson direct collocation ((5)-(7), docs/method.md §3) into a sparse NLP that
 //! [`sqp`] solves, with exact first and second derivatives from the generic robot model through
-//! num-dual.
+//! num-dual. [`joint`] is the same transcription with the state in joint space, for any
+//! serial chain (`robot::Chain`; docs/method.md §7).
 //!
 //! ```no_run
 //! use collocation::{Collocation, OcpProblem};

@@ -73,7 +73,7 @@ struct Workspace {
 }
 
 /// The Hermite-Simpson collocation NLP of one [`JointProblem`] on one serial chain (paper
-/// (5)-(7) in joint space; docs/method.md, "Joint-space OCP").
+/// (5)-(7) in joint space; docs/method.md §7).
 ///
 /// Implements [`sqp::Nlp`]; see the [module documentation](self) for the layout. Evaluations
 /// at the same point share their work through an internal cache.
@@ -168,7 +168,7 @@ impl JointCollocation {
         self.problem.tf / self.problem.intervals as f64
     }
 
-    /// The initial guess (docs/method.md, "Joint-space OCP"): q and qdot each linear in time
+    /// The initial guess (docs/method.md §7): q and qdot each linear in time
     /// between the boundary states, and the torque that holds the guessed posture against
     /// gravity, tau_j = G(q_j), which makes the default cost zero at the guess.
     pub fn initial_guess(&self) -> Vec<f64> {
