@@ -47,6 +47,13 @@ fn kkt(nlp: &JointCollocation, sol: &JointSolution) -> (f64, f64) {
     (r.iter().fold(0.0f64, |m, v| m.max(v.abs())) / scale, viol)
 }
 
+/// max(1, |grad f|_inf) at the solution: the scale of the relative KKT tolerances.
+fn stat_scale(nlp: &JointCollocation, sol: &JointSolution) -> f64 {
+    let mut g = vec![0.0; nlp.n_vars()];
+    nlp.gradient(&sol.sqp.x, &mut g).unwrap();
+    g.iter().fold(1.0f64, |m, v| m.max(v.abs()))
+}
+
 fn reference(name: &str, robot: &str, problem: JointProblem) {
     let c = chain(robot);
     let mut objectives = Vec::new();
@@ -76,6 +83,23 @@ fn reference(name: &str, robot: &str, problem: JointProblem) {
             "{name} N = {n}: not shown a strict local minimum"
         );
         assert!(stat <= 1e-6, "{name} N = {n}: stationarity {stat:e}");
+        // the solver's own KKT figures (absolute) agree with the recomputed ones
+        let gscale = stat_scale(&nlp, &sol);
+        assert!(
+            s.kkt_residual <= 1e-6 * gscale,
+            "{name} N = {n}: SQP's stationarity {:e}",
+            s.kkt_residual
+        );
+        assert!(
+            s.complementarity <= 1e-6 * gscale,
+            "{name} N = {n}: complementarity {:e}",
+            s.complementarity
+        );
+        assert!(
+            s.constraint_violation <= 1e-8,
+            "{name} N = {n}: violation {:e}",
+            s.constraint_violation
+        );
         assert!(viol <= 1e-8, "{name} N = {n}: bound violation {viol:e}");
         assert!(
             (r.objective - ipopt).abs() <= 1e-6 * ipopt,
