@@ -75,8 +75,11 @@ struct Workspace {
 /// The Hermite-Simpson collocation NLP of one [`JointProblem`] on one serial chain (paper
 /// (5)-(7) in joint space; docs/method.md §7).
 ///
-/// Implements [`sqp::Nlp`]; see the [module documentation](self) for the layout. Evaluations
-/// at the same point share their work through an internal cache.
+/// Implements [`sqp::Nlp`]. Variables: node j owns `z_j = (q_j, qdot_j, tau_j)` at
+/// `3n j .. 3n (j + 1)` ([`var`](JointCollocation::var)), every limit a variable bound. Rows:
+/// the 2n defects of interval j at `2n j ..` (q rows first), then node 0's and node N's states
+/// minus the boundary states (4n rows); no inequality rows. Evaluations at the same point
+/// share their work through an internal cache.
 #[derive(Debug)]
 pub struct JointCollocation {
     chain: Chain,
