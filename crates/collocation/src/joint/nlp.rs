@@ -73,10 +73,13 @@ struct Workspace {
 }
 
 /// The Hermite-Simpson collocation NLP of one [`JointProblem`] on one serial chain (paper
-/// (5)-(7) in joint space; docs/method.md, "Joint-space OCP").
+/// (5)-(7) in joint space; docs/method.md §7).
 ///
-/// Implements [`sqp::Nlp`]; see the [module documentation](self) for the layout. Evaluations
-/// at the same point share their work through an internal cache.
+/// Implements [`sqp::Nlp`]. Variables: node j owns `z_j = (q_j, qdot_j, tau_j)` at
+/// `3n j .. 3n (j + 1)` ([`var`](JointCollocation::var)), every limit a variable bound. Rows:
+/// the 2n defects of interval j at `2n j ..` (q rows first), then node 0's and node N's states
+/// minus the boundary states (4n rows); no inequality rows. Evaluations at the same point
+/// share their work through an internal cache.
 #[derive(Debug)]
 pub struct JointCollocation {
     chain: Chain,
@@ -168,7 +171,7 @@ impl JointCollocation {
         self.problem.tf / self.problem.intervals as f64
     }
 
-    /// The initial guess (docs/method.md, "Joint-space OCP"): q and qdot each linear in time
+    /// The initial guess (docs/method.md §7): q and qdot each linear in time
     /// between the boundary states, and the torque that holds the guessed posture against
     /// gravity, tau_j = G(q_j), which makes the default cost zero at the guess.
     pub fn initial_guess(&self) -> Vec<f64> {
