@@ -7,9 +7,10 @@
 use crate::BakeError;
 use crate::checkpoint::{self, Checkpoint};
 use crate::output::{Shard, ensure_space, ensure_writable, entry_bytes_estimate};
+use crate::solve::Timing;
 use crate::solve::{Outcome, STATUS_TIME_LIMIT, solve_entry};
 use crate::spec::{BakeSpec, SpecEntry};
-use library::{Entry, Library};
+use library::{Entry, EntryStatus, Library, SolveRecord};
 use std::collections::HashMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -52,7 +53,7 @@ pub trait Progress {
     /// The batch starts `total` solves (never called when there is nothing to solve).
     fn started(&mut self, _total: usize) {}
     /// An entry finished: `done` of `total` so far, `failed` of them failed.
-    fn finished(&mut self, _done: usize, _total: usize, _failed: usize, _outcome: &Outcome) {}
+    fn finished(&mut self, _done: usize, _total: usize, _failed: usize, _entry: &Finished<'_>) {}
     /// The first stop request arrived while `in_flight` entries run, which the batch awaits.
     fn stopping(&mut self, _in_flight: usize) {}
     /// Something went wrong that does not stop the batch (a checkpoint write failed).
@@ -67,14 +68,69 @@ pub struct NoProgress;
 
 impl Progress for NoProgress {}
 
+/// What a [`Progress`] sees of a finished entry, task-space or joint-space alike.
+#[derive(Debug, Clone, Copy)]
+pub struct Finished<'a> {
+    /// Entry name.
+    pub name: &'a str,
+    /// Solved, or failed with its reason.
+    pub status: &'a EntryStatus,
+    /// The solver's record.
+    pub solve: &'a SolveRecord,
+    /// Wall times of the solve.
+    pub timing: &'a Timing,
+}
+
+/// What the batch needs of a library entry of either kind ([`Entry`], [`library::JointEntry`]).
+pub trait BakedEntry: Clone + Send + 'static {
+    /// Entry name.
+    fn name(&self) -> &str;
+    /// Solved, or failed with its reason.
+    fn status(&self) -> &EntryStatus;
+    /// The solver's record.
+    fn solve(&self) -> &SolveRecord;
+    /// The problem hash (what resume, merge and check match on).
+    fn problem_hash(&self) -> &[u8; 32];
+}
+
+impl BakedEntry for Entry {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn status(&self) -> &EntryStatus {
+        &self.status
+    }
+    fn solve(&self) -> &SolveRecord {
+        &self.solve
+    }
+    fn problem_hash(&self) -> &[u8; 32] {
+        &self.problem_hash
+    }
+}
+
+impl BakedEntry for library::JointEntry {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn status(&self) -> &EntryStatus {
+        &self.status
+    }
+    fn solve(&self) -> &SolveRecord {
+        &self.solve
+    }
+    fn problem_hash(&self) -> &[u8; 32] {
+        &self.problem_hash
+    }
+}
+
 /// How a batch ended.
 #[derive(Debug)]
-pub enum BatchEnd {
+pub enum BatchEnd<E = Entry> {
     /// Every entry has its outcome, in `todo`'s order.
-    Done(Vec<Outcome>),
+    Done(Vec<Outcome<E>>),
     /// A stop request ended the batch; the outcomes of the entries that finished (by `todo`
     /// index).
-    Stopped(Vec<Option<Outcome>>),
+    Stopped(Vec<Option<Outcome<E>>>),
 }
 
 /// Solves `todo` (spec entries) on `jobs` worker threads, telling `progress` about each
@@ -93,27 +149,49 @@ pub fn solve_all(
     cancel: &Cancel,
     drain: bool,
     progress: &mut dyn Progress,
-    mut on_result: impl FnMut(&[Option<Outcome>], bool, &mut dyn Progress),
+    on_result: impl FnMut(&[Option<Outcome>], bool, &mut dyn Progress),
 ) -> Result<BatchEnd, BakeError> {
+    let arm = spec.arm.clone();
+    let solver = spec.solver.clone();
+    let entries: Vec<SpecEntry> = todo.iter().map(|e| (*e).clone()).collect();
+    run_pool(
+        entries,
+        jobs,
+        cancel,
+        drain,
+        progress,
+        move |e| solve_entry(&arm, e, &solver),
+        on_result,
+    )
+}
+
+/// The worker pool behind [`solve_all`] and the joint-space batch: solves `todo` with `solve`
+/// on `jobs` threads, with the progress, cancel and `on_result` behaviour documented there.
+pub fn run_pool<J, E>(
+    todo: Vec<J>,
+    jobs: usize,
+    cancel: &Cancel,
+    drain: bool,
+    progress: &mut dyn Progress,
+    solve: impl Fn(&J) -> Outcome<E> + Send + Sync + 'static,
+    mut on_result: impl FnMut(&[Option<Outcome<E>>], bool, &mut dyn Progress),
+) -> Result<BatchEnd<E>, BakeError>
+where
+    J: Send + Sync + 'static,
+    E: BakedEntry,
+{
     let total = todo.len();
     if total == 0 {
         return Ok(BatchEnd::Done(Vec::new()));
     }
-    let arm = Arc::new(spec.arm.clone());
-    let solver = Arc::new(spec.solver.clone());
-    let entries: Arc<Vec<SpecEntry>> = Arc::new(todo.iter().map(|e| (*e).clone()).collect());
+    let solve = Arc::new(solve);
+    let entries: Arc<Vec<J>> = Arc::new(todo);
     let next = Arc::new(AtomicUsize::new(0));
-    let (tx, rx) = std::sync::mpsc::channel::<(usize, Outcome)>();
+    let (tx, rx) = std::sync::mpsc::channel::<(usize, Outcome<E>)>();
     // Detached threads (not scoped): after a second request this thread returns while they
     // still solve, and a process that exits then ends them.
     for k in 0..jobs.min(total) {
-        let (arm, solver, entries, next, tx) = (
-            arm.clone(),
-            solver.clone(),
-            entries.clone(),
-            next.clone(),
-            tx.clone(),
-        );
+        let (solve, entries, next, tx) = (solve.clone(), entries.clone(), next.clone(), tx.clone());
         std::thread::Builder::new()
             .name(format!("bake-{k}"))
             .spawn(move || {
@@ -122,7 +200,7 @@ pub fn solve_all(
                     if i >= entries.len() {
                         break;
                     }
-                    let o = solve_entry(&arm, &entries[i], &solver);
+                    let o = solve(&entries[i]);
                     if tx.send((i, o)).is_err() {
                         break;
                     }
@@ -133,7 +211,7 @@ pub fn solve_all(
     drop(tx);
 
     progress.started(total);
-    let mut results: Vec<Option<Outcome>> = vec![None; total];
+    let mut results: Vec<Option<Outcome<E>>> = (0..total).map(|_| None).collect();
     let (mut done, mut failed) = (0usize, 0usize);
     // Set on the first request: how many entries had been handed out then.
     let mut started: Option<usize> = None;
@@ -142,7 +220,7 @@ pub fn solve_all(
             Ok((i, o)) => {
                 done += 1;
                 failed += usize::from(!o.solved());
-                progress.finished(done, total, failed, &o);
+                progress.finished(done, total, failed, &o.finished());
                 results[i] = Some(o);
                 on_result(&results, started.is_some(), progress);
             }
@@ -189,8 +267,8 @@ pub fn solve_all(
 }
 
 /// Whether a stored entry is a result a resumed bake keeps: not one a `max_time` stopped.
-fn reusable(e: &Entry) -> bool {
-    e.solve.status != STATUS_TIME_LIMIT
+pub(crate) fn reusable<E: BakedEntry>(e: &E) -> bool {
+    e.solve().status != STATUS_TIME_LIMIT
 }
 
 /// A bake of a spec into a library file: settings by builder, then [`plan`](Bake::plan)
@@ -347,13 +425,13 @@ pub struct Plan<'a> {
     constants: Option<library::WorkspaceConstants>,
 }
 
-/// A finished bake.
+/// A finished bake: of a task-space [`Library`] by default, or of a [`library::JointLibrary`].
 #[derive(Debug)]
-pub struct BakeReport {
+pub struct BakeReport<L = Library, E = Entry> {
     /// The library as written.
-    pub library: Library,
+    pub library: L,
     /// The entries solved by this run (not the reused ones), in spec order, with wall times.
-    pub outcomes: Vec<Outcome>,
+    pub outcomes: Vec<Outcome<E>>,
     /// How many entries were reused.
     pub reused: usize,
     /// Wall time of the solves.
@@ -377,9 +455,9 @@ pub struct Stopped {
 
 /// How a bake ended.
 #[derive(Debug)]
-pub enum BakeEnd {
+pub enum BakeEnd<L = Library, E = Entry> {
     /// Every entry done and the library written (boxed: the report holds the library).
-    Done(Box<BakeReport>),
+    Done(Box<BakeReport<L, E>>),
     /// Stopped by a request.
     Stopped(Stopped),
 }

@@ -85,6 +85,17 @@ impl Checkpoint {
     /// its first one as a warning and goes on, since its results are still in memory).
     /// Returns whether the file now holds `finished` entries.
     pub fn offer(&mut self, finished: usize, force: bool, build: &dyn Fn() -> Library) -> bool {
+        self.offer_with(finished, force, &|path| library::write(path, &build()))
+    }
+
+    /// [`offer`](Self::offer) for any library kind: `write` writes the checkpoint file at the
+    /// path it is given (atomically, as `library::write` and `library::format::joint::write` do).
+    pub fn offer_with(
+        &mut self,
+        finished: usize,
+        force: bool,
+        write: &dyn Fn(&Path) -> Result<(), library::LibraryError>,
+    ) -> bool {
         if finished <= self.saved {
             return finished == self.saved && self.saved > 0;
         }
@@ -92,7 +103,7 @@ impl Checkpoint {
             return false;
         }
         self.last = Instant::now();
-        match library::write(&self.path, &build()) {
+        match write(&self.path) {
             Ok(()) => {
                 self.saved = finished;
                 self.error = None;

@@ -25,13 +25,15 @@
 pub mod batch;
 pub mod check;
 pub mod checkpoint;
+pub mod joint;
 pub mod merge;
 pub mod output;
 pub mod solve;
 pub mod spec;
 
 pub use batch::{
-    Bake, BakeEnd, BakeReport, BatchEnd, Cancel, NoProgress, Plan, Progress, Stopped, solve_all,
+    Bake, BakeEnd, BakeReport, BakedEntry, BatchEnd, Cancel, Finished, NoProgress, Plan, Progress, Stopped,
+    run_pool, solve_all,
 };
 pub use check::{EntryCheck, check_entries, check_structure};
 pub use merge::merge_files;
@@ -52,4 +54,31 @@ pub enum BakeError {
     /// A bug, or a fault of the environment that no input causes (a worker thread died).
     #[error("{0}")]
     Internal(String),
+}
+
+/// A bake spec of either kind, told apart by the robot file it names: a chain overlay
+/// (`robot::chain::is_chain_file`) gives a joint-space spec, anything else the planar3 one.
+#[derive(Debug, Clone)]
+pub enum AnySpec {
+    /// A planar3 (task-space) spec.
+    Task(BakeSpec),
+    /// A serial-chain (joint-space) spec.
+    Joint(joint::JointSpec),
+}
+
+impl AnySpec {
+    /// Reads and validates a spec file of either kind.
+    pub fn from_file(path: &std::path::Path) -> Result<AnySpec, BakeError> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            BakeError::Spec(format!(
+                "{}: cannot read the spec ({e}); check the path",
+                path.display()
+            ))
+        })?;
+        if joint::spec::names_chain(&text, path) {
+            joint::JointSpec::from_toml(&text, path).map(AnySpec::Joint)
+        } else {
+            BakeSpec::from_toml(&text, path).map(AnySpec::Task)
+        }
+    }
 }

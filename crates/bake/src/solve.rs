@@ -1,6 +1,7 @@
 //! One entry: pose the collocation NLP, run the SQP, and turn the outcome into a library entry
 //! (solved or failed with its reason) plus the wall times that are printed, never stored.
 
+use crate::batch::{BakedEntry, Finished};
 use crate::spec::{SolverConfig, SpecEntry};
 use library::{Entry, EntryStatus, IntervalSummary, SolveRecord, Trajectory};
 use robot::Planar3;
@@ -30,19 +31,30 @@ pub struct Timing {
     pub line_search: Duration,
 }
 
-/// One solved (or failed) entry and its timing.
+/// One solved (or failed) entry and its timing: a task-space [`Entry`] by default, or a
+/// [`library::JointEntry`].
 #[derive(Debug, Clone)]
-pub struct Outcome {
+pub struct Outcome<E = Entry> {
     /// The library entry.
-    pub entry: Entry,
+    pub entry: E,
     /// Wall times.
     pub timing: Timing,
 }
 
-impl Outcome {
+impl<E: BakedEntry> Outcome<E> {
     /// Whether the entry was solved.
     pub fn solved(&self) -> bool {
-        self.entry.status == EntryStatus::Solved
+        *self.entry.status() == EntryStatus::Solved
+    }
+
+    /// What a [`crate::Progress`] sees of it.
+    pub fn finished(&self) -> Finished<'_> {
+        Finished {
+            name: self.entry.name(),
+            status: self.entry.status(),
+            solve: self.entry.solve(),
+            timing: &self.timing,
+        }
     }
 }
 

@@ -144,10 +144,23 @@ impl SolverConfig {
 /// What a problem hash covers of the solver: every setting of the SQP and the tolerances that
 /// decide "solved".
 #[derive(Serialize)]
-struct HashedSolver {
-    sqp: sqp::SqpSettings,
-    tol_defect: f64,
-    tol_kkt: f64,
+pub(crate) struct HashedSolver {
+    pub(crate) sqp: sqp::SqpSettings,
+    pub(crate) tol_defect: f64,
+    pub(crate) tol_kkt: f64,
+}
+
+impl HashedSolver {
+    /// Every setting of `solver` that can change a result: all but the wall-clock limit.
+    pub(crate) fn of(solver: &SolverConfig) -> Self {
+        let mut sqp = solver.settings();
+        sqp.max_time = None;
+        HashedSolver {
+            sqp,
+            tol_defect: crate::solve::TOL_DEFECT,
+            tol_kkt: crate::solve::TOL_KKT,
+        }
+    }
 }
 
 /// The identity of a baked computation (stored as [`library::Entry::problem_hash`]): BLAKE3
@@ -191,6 +204,25 @@ fn hash_with(problem: &OcpProblem, robot_fingerprint: &[u8; 32], mut sqp: sqp::S
     *h.finalize().as_bytes()
 }
 
+/// The `[solver]` table: `max_iter` checked in [1, MAX_ITER_LIMIT].
+pub(crate) fn solver_config(ctx: &Ctx, max_iter: &Option<Spanned<i64>>) -> Result<SolverConfig, BakeError> {
+    let max_iter = match max_iter {
+        None => DEFAULT_MAX_ITER,
+        Some(v) if (1..=MAX_ITER_LIMIT as i64).contains(v.get_ref()) => *v.get_ref() as usize,
+        Some(v) => {
+            return Err(ctx.err(
+                &v.span(),
+                "solver.max_iter",
+                format!("{} must be in [1, {MAX_ITER_LIMIT}]", v.get_ref()),
+            ));
+        }
+    };
+    Ok(SolverConfig {
+        max_iter,
+        max_time: None,
+    })
+}
+
 /// One problem of the spec, validated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpecEntry {
@@ -222,13 +254,13 @@ pub struct BakeSpec {
 }
 
 /// Where a value came from, for one-line errors `file:line: key: message`.
-struct Ctx<'a> {
-    file: String,
-    text: &'a str,
+pub(crate) struct Ctx<'a> {
+    pub(crate) file: String,
+    pub(crate) text: &'a str,
 }
 
 impl Ctx<'_> {
-    fn line(&self, span: &Range<usize>) -> usize {
+    pub(crate) fn line(&self, span: &Range<usize>) -> usize {
         self.text[..span.start.min(self.text.len())].matches('\n').count() + 1
     }
 
@@ -250,19 +282,33 @@ impl Ctx<'_> {
         format!(" (in `{short}{more}`)")
     }
 
-    fn err(&self, span: &Range<usize>, key: &str, msg: impl std::fmt::Display) -> BakeError {
+    /// The one-line error of a TOML that does not parse into the spec's schema.
+    pub(crate) fn parse_error(&self, e: &toml::de::Error) -> BakeError {
+        let msg = e.message().trim().replace('\n', " ");
+        match e.span() {
+            Some(s) => BakeError::Spec(format!(
+                "{}:{}: {msg}{}",
+                self.file,
+                self.line(&s),
+                self.excerpt(&s, &msg)
+            )),
+            None => BakeError::Spec(format!("{}: {msg}", self.file)),
+        }
+    }
+
+    pub(crate) fn err(&self, span: &Range<usize>, key: &str, msg: impl std::fmt::Display) -> BakeError {
         BakeError::Spec(format!("{}:{}: `{key}`: {msg}", self.file, self.line(span)))
     }
 }
 
 /// A value together with its key path and span, resolved from a problem, grid or [defaults].
-struct Val<T> {
-    value: T,
-    key: String,
-    span: Range<usize>,
+pub(crate) struct Val<T> {
+    pub(crate) value: T,
+    pub(crate) key: String,
+    pub(crate) span: Range<usize>,
 }
 
-fn pick<T: Clone>(
+pub(crate) fn pick<T: Clone>(
     own: &Option<Spanned<T>>,
     own_key: &str,
     def: &Option<Spanned<T>>,
@@ -319,7 +365,7 @@ fn state(ctx: &Ctx, arm: &Planar3, s: &Val<RawState>, what: &str) -> Result<[f64
     Ok([p[0], p[1], p[2], v[0], v[1], v[2]])
 }
 
-fn check_tf(ctx: &Ctx, v: f64, key: &str, span: &Range<usize>) -> Result<f64, BakeError> {
+pub(crate) fn check_tf(ctx: &Ctx, v: f64, key: &str, span: &Range<usize>) -> Result<f64, BakeError> {
     if !(v.is_finite() && v > 0.0) {
         return Err(ctx.err(
             span,
@@ -330,7 +376,7 @@ fn check_tf(ctx: &Ctx, v: f64, key: &str, span: &Range<usize>) -> Result<f64, Ba
     Ok(v)
 }
 
-fn check_intervals(ctx: &Ctx, v: Option<Val<i64>>) -> Result<usize, BakeError> {
+pub(crate) fn check_intervals(ctx: &Ctx, v: Option<Val<i64>>) -> Result<usize, BakeError> {
     match v {
         None => Ok(collocation::DEFAULT_INTERVALS),
         Some(v) if (MIN_INTERVALS..=MAX_INTERVALS).contains(&v.value) => Ok(v.value as usize),
@@ -357,7 +403,7 @@ fn check_weight(ctx: &Ctx, v: Option<Val<f64>>) -> Result<Option<f64>, BakeError
     }
 }
 
-fn check_name(ctx: &Ctx, name: &Spanned<String>, key: &str) -> Result<String, BakeError> {
+pub(crate) fn check_name(ctx: &Ctx, name: &Spanned<String>, key: &str) -> Result<String, BakeError> {
     let n = name.get_ref();
     if n.trim().is_empty() || n.chars().any(char::is_control) || n.trim() != n {
         return Err(ctx.err(
@@ -369,11 +415,11 @@ fn check_name(ctx: &Ctx, name: &Spanned<String>, key: &str) -> Result<String, Ba
     Ok(n.clone())
 }
 
-fn required<T>(ctx: &Ctx, v: Option<T>, key: &str, span: &Range<usize>) -> Result<T, BakeError> {
+pub(crate) fn required<T>(ctx: &Ctx, v: Option<T>, key: &str, span: &Range<usize>) -> Result<T, BakeError> {
     v.ok_or_else(|| ctx.err(span, key, "missing; set it here or in [defaults]"))
 }
 
-fn list(
+pub(crate) fn list(
     ctx: &Ctx,
     v: &Option<Spanned<Vec<f64>>>,
     key: &str,
@@ -412,18 +458,7 @@ impl BakeSpec {
             file: path.display().to_string(),
             text,
         };
-        let raw: RawSpec = toml::from_str(text).map_err(|e| {
-            let msg = e.message().trim().replace('\n', " ");
-            match e.span() {
-                Some(s) => BakeError::Spec(format!(
-                    "{}:{}: {msg}{}",
-                    ctx.file,
-                    ctx.line(&s),
-                    ctx.excerpt(&s, &msg)
-                )),
-                None => BakeError::Spec(format!("{}: {msg}", ctx.file)),
-            }
-        })?;
+        let raw: RawSpec = toml::from_str(text).map_err(|e| ctx.parse_error(&e))?;
 
         let robot_path = path.parent().unwrap_or(Path::new("")).join(raw.robot.get_ref());
         let robot_spec = robot::RobotSpec::from_file(&robot_path)
@@ -431,21 +466,7 @@ impl BakeSpec {
         let arm = Planar3::from_spec(&robot_spec);
         let fingerprint = arm.fingerprint();
 
-        let max_iter = match &raw.solver.max_iter {
-            None => DEFAULT_MAX_ITER,
-            Some(v) if (1..=MAX_ITER_LIMIT as i64).contains(v.get_ref()) => *v.get_ref() as usize,
-            Some(v) => {
-                return Err(ctx.err(
-                    &v.span(),
-                    "solver.max_iter",
-                    format!("{} must be in [1, {MAX_ITER_LIMIT}]", v.get_ref()),
-                ));
-            }
-        };
-        let solver = SolverConfig {
-            max_iter,
-            max_time: None,
-        };
+        let solver = solver_config(&ctx, &raw.solver.max_iter)?;
         let d = &raw.defaults;
         if let Some(tf) = &d.tf {
             check_tf(&ctx, *tf.get_ref(), "defaults.tf", &tf.span())?;

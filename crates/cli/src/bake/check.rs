@@ -6,7 +6,7 @@ use super::interrupt::Interrupt;
 use super::run::{SolverLimits, Terminal, jobs_or_default};
 use crate::common::{CliError, EXIT_FAILED, EXIT_OK};
 use ::bake::output::spread_sample;
-use ::bake::{BakeSpec, check_entries, check_structure};
+use ::bake::{AnySpec, check_entries, check_structure};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -40,8 +40,18 @@ pub struct CheckArgs {
 
 /// Runs `ocp-bake check`.
 pub fn run(args: &CheckArgs) -> Result<i32, CliError> {
-    let mut spec = BakeSpec::from_file(&args.config)?;
+    let mut spec = match AnySpec::from_file(&args.config)? {
+        AnySpec::Task(s) => s,
+        AnySpec::Joint(s) => return super::joint::check(args, s),
+    };
     args.limits.apply(&mut spec);
+    if library::format::joint::is_joint_library_file(&args.library) {
+        return Err(CliError::input(format!(
+            "{}: a joint-space library, but {} is a planar3 spec; give the spec it was baked from",
+            args.library.display(),
+            args.config.display()
+        )));
+    }
     let lib = library::read(&args.library).map_err(|e| CliError::input(e.to_string()))?;
     let lib_name = args.library.display();
     let fail = |msg: String| {

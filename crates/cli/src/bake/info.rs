@@ -49,6 +49,9 @@ fn entry_json(e: &Entry) -> serde_json::Value {
 
 /// Runs `ocp-bake info`.
 pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
+    if library::format::joint::is_joint_library_file(&args.library) {
+        return super::joint::info(args);
+    }
     let bytes = std::fs::read(&args.library).map_err(|source| {
         CliError::input(
             library::LibraryError::Read {

@@ -7,6 +7,7 @@
 pub mod check;
 pub mod info;
 pub mod interrupt;
+pub mod joint;
 pub mod merge;
 pub mod plot;
 pub mod run;

@@ -7,12 +7,16 @@
 
 use super::interrupt::Interrupt;
 use crate::common::{CliError, EXIT_FAILED, EXIT_OK, fmt_num};
+use ::bake::joint::JointSpec;
 use ::bake::output::Shard;
 use ::bake::spec::MAX_ITER_LIMIT;
-use ::bake::{Bake, BakeEnd, BakeSpec, Outcome, Progress};
+use ::bake::spec::SolverConfig;
+use ::bake::{
+    AnySpec, Bake, BakeEnd, BakeReport, BakeSpec, BakedEntry, Finished, Outcome, Progress, Stopped,
+};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use library::{Entry, EntryStatus};
+use library::{Entry, EntryStatus, SolveRecord};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -85,12 +89,22 @@ pub struct SolverLimits {
 impl SolverLimits {
     /// Applies the limits to `spec` (recomputing its problem hashes).
     pub fn apply(&self, spec: &mut BakeSpec) {
-        let mut solver = spec.solver.clone();
+        spec.set_solver(self.over(&spec.solver));
+    }
+
+    /// Applies the limits to a joint-space spec (recomputing its problem hashes).
+    pub fn apply_joint(&self, spec: &mut JointSpec) {
+        spec.set_solver(self.over(&spec.solver));
+    }
+
+    /// The spec's solver settings with these limits over them.
+    fn over(&self, base: &SolverConfig) -> SolverConfig {
+        let mut solver = base.clone();
         if let Some(n) = self.max_iter {
             solver.max_iter = n as usize;
         }
         solver.max_time = self.max_time;
-        spec.set_solver(solver);
+        solver
     }
 }
 
@@ -175,22 +189,22 @@ impl Progress for Terminal {
         });
     }
 
-    fn finished(&mut self, done: usize, total: usize, failed: usize, o: &Outcome) {
+    fn finished(&mut self, done: usize, total: usize, failed: usize, o: &Finished<'_>) {
         match &self.bar {
             Some(b) => {
                 b.inc(1);
                 b.set_message(format!("{failed} failed"));
             }
             None => {
-                let what = match &o.entry.status {
+                let what = match o.status {
                     EntryStatus::Solved => "solved".to_string(),
                     EntryStatus::Failed { reason } => format!("FAILED: {reason}"),
                 };
                 eprintln!(
                     "ocp-bake: {} [{done}/{total}] {} {what} ({} SQP it, {:.2} s; {failed} failed so far)",
                     self.verb,
-                    o.entry.name,
-                    o.entry.solve.sqp_iterations,
+                    o.name,
+                    o.solve.sqp_iterations,
                     o.timing.wall.as_secs_f64()
                 );
             }
@@ -220,10 +234,10 @@ fn secs(d: Duration) -> String {
 }
 
 /// Prints one row per solved entry: the statistics each solve reports.
-fn print_table(outcomes: &[Outcome]) {
+pub fn print_table<E: BakedEntry>(outcomes: &[Outcome<E>]) {
     let w = outcomes
         .iter()
-        .map(|o| o.entry.name.len())
+        .map(|o| o.entry.name().len())
         .max()
         .unwrap_or(4)
         .max(5);
@@ -242,11 +256,11 @@ fn print_table(outcomes: &[Outcome]) {
         "LS s"
     );
     for o in outcomes {
-        let s = &o.entry.solve;
+        let s = o.entry.solve();
         let st = if o.solved() { "solved" } else { "FAILED" };
         println!(
             "{:<w$}  {st:<7} {:>5} {:>6} {:>13} {:>10} {:>10} {:>8} {:>8} {:>8} {:>8}",
-            o.entry.name,
+            o.entry.name(),
             s.sqp_iterations,
             s.qp_iterations,
             fmt_num(s.objective, 6),
@@ -261,10 +275,10 @@ fn print_table(outcomes: &[Outcome]) {
 }
 
 /// The closing summary of a set of entries: counts, worst residuals, failures with reasons.
-pub fn print_summary(entries: &[Entry]) {
-    let solved: Vec<&Entry> = entries
+pub fn print_summary<E: BakedEntry>(entries: &[E]) {
+    let solved: Vec<&E> = entries
         .iter()
-        .filter(|e| e.status == EntryStatus::Solved)
+        .filter(|e| *e.status() == EntryStatus::Solved)
         .collect();
     let failed = entries.len() - solved.len();
     println!(
@@ -272,25 +286,156 @@ pub fn print_summary(entries: &[Entry]) {
         entries.len(),
         solved.len()
     );
-    let worst = |f: fn(&Entry) -> f64| {
+    let worst = |f: fn(&SolveRecord) -> f64| {
         solved
             .iter()
-            .max_by(|a, b| f(a).total_cmp(&f(b)))
-            .map(|e| (f(e), e.name.clone()))
+            .max_by(|a, b| f(a.solve()).total_cmp(&f(b.solve())))
+            .map(|e| (f(e.solve()), e.name().to_string()))
     };
-    if let Some((v, n)) = worst(|e| e.solve.max_defect) {
+    if let Some((v, n)) = worst(|s| s.max_defect) {
         println!("worst max defect: {v:.3e} ({n})");
     }
-    if let Some((v, n)) = worst(|e| e.solve.kkt_residual) {
+    if let Some((v, n)) = worst(|s| s.kkt_residual) {
         println!("worst KKT residual (relative): {v:.3e} ({n})");
     }
-    if let Some((v, n)) = worst(|e| e.solve.sqp_iterations as f64) {
+    if let Some((v, n)) = worst(|s| s.sqp_iterations as f64) {
         println!("most SQP iterations: {v} ({n})");
     }
     for e in entries {
-        if let EntryStatus::Failed { reason } = &e.status {
-            println!("failed: {}: {reason}", e.name);
+        if let EntryStatus::Failed { reason } = e.status() {
+            println!("failed: {}: {reason}", e.name());
         }
+    }
+}
+
+/// The one-line error of a bake a signal stopped (exit 130 or 143).
+pub fn stopped_error(s: &Stopped, interrupt: &Interrupt, out: &std::path::Path) -> CliError {
+    let signal = interrupt.signal().unwrap_or(super::interrupt::Signal::Interrupt);
+    let n = s.finished;
+    let what = if n == 0 {
+        " before any entry finished, so there was nothing to save".to_string()
+    } else if s.saved {
+        format!(
+            ": {n} of {} entries are saved in {}; run the same command with --resume to solve the other {}",
+            s.selected,
+            s.checkpoint.display(),
+            s.selected - n
+        )
+    } else {
+        format!(
+            ": the checkpoint {} could not be written ({}), so the {n} finished entries are lost",
+            s.checkpoint.display(),
+            s.checkpoint_error.as_deref().unwrap_or("unknown error")
+        )
+    };
+    CliError {
+        code: signal.exit_code(),
+        message: format!(
+            "interrupted by {}{what}; {} was not touched",
+            signal.name(),
+            out.display()
+        ),
+    }
+}
+
+/// What [`print_plan`] reports of a planned bake.
+#[derive(Debug, Clone)]
+pub struct PlanNote<'a> {
+    /// Entries of the spec.
+    pub total: usize,
+    /// The entries this bake covers.
+    pub range: std::ops::Range<usize>,
+    /// How many it solves.
+    pub to_solve: usize,
+    /// Worker threads.
+    pub jobs: usize,
+    /// Where the reused entries come from.
+    pub sources: &'a [PathBuf],
+    /// How many are reused.
+    pub reused: usize,
+}
+
+/// The note on a bake's selection: entries, shard, how many to solve, and (with --resume)
+/// where the reused ones come from.
+pub fn print_plan(args: &BakeArgs, spec_path: &std::path::Path, note: PlanNote<'_>) {
+    let PlanNote {
+        total,
+        range,
+        to_solve,
+        jobs,
+        sources,
+        reused,
+    } = note;
+    let out = args.out.as_deref().unwrap_or(std::path::Path::new(""));
+    let shard_note = args.shard.map_or(String::new(), |s| {
+        format!(
+            ", shard {}/{} = entries {}..{} of {total}",
+            s.index, s.count, range.start, range.end,
+        )
+    });
+    eprintln!(
+        "ocp-bake: {}: {} entries{shard_note}; solving {to_solve} on {jobs} threads",
+        spec_path.display(),
+        range.len(),
+    );
+    if args.resume {
+        let from = if sources.is_empty() {
+            out.display().to_string()
+        } else {
+            sources
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(" and ")
+        };
+        println!("reused {reused} entries from {from}");
+    }
+}
+
+/// The closing lines of a bake and its exit code: table, summary, slowest entry, the file.
+pub fn finish<L, E: BakedEntry>(
+    args: &BakeArgs,
+    report: &BakeReport<L, E>,
+    entries: &[E],
+    elapsed: Duration,
+    jobs: usize,
+    single: impl Fn(&E) -> String,
+) -> i32 {
+    let (outcomes, reused, solve_time) = (&report.outcomes, report.reused, report.solve_time);
+    let out = args.out.as_deref().unwrap_or(std::path::Path::new(""));
+    if !outcomes.is_empty() {
+        print_table(outcomes);
+        println!();
+    }
+    if outcomes.len() == 1 {
+        let o = &outcomes[0];
+        println!("{}", single(&o.entry));
+        println!("status: {}", o.entry.solve().status);
+    }
+    print_summary(entries);
+    if let Some(o) = outcomes.iter().max_by_key(|o| o.timing.wall) {
+        println!(
+            "slowest entry: {} ({:.2} s)",
+            o.entry.name(),
+            o.timing.wall.as_secs_f64()
+        );
+    }
+    println!(
+        "wrote {} ({} entries, {reused} reused, {} solved now) in {:.1} s ({:.1} s solving on {jobs} threads)",
+        out.display(),
+        entries.len(),
+        outcomes.len(),
+        elapsed.as_secs_f64(),
+        solve_time.as_secs_f64()
+    );
+    let failed = entries
+        .iter()
+        .filter(|e| *e.status() != EntryStatus::Solved)
+        .count();
+    if failed > 0 && (args.strict || failed == entries.len()) {
+        EXIT_FAILED
+    } else {
+        EXIT_OK
     }
 }
 
@@ -302,7 +447,10 @@ pub fn run(args: &BakeArgs) -> Result<i32, CliError> {
         ));
     };
     let t0 = Instant::now();
-    let mut spec = BakeSpec::from_file(config)?;
+    let mut spec = match AnySpec::from_file(config)? {
+        AnySpec::Task(s) => s,
+        AnySpec::Joint(s) => return super::joint::bake(args, s, t0),
+    };
     args.limits.apply(&mut spec);
     let jobs = jobs_or_default(args.jobs);
     let plan = Bake::new(&spec, out)
@@ -317,35 +465,18 @@ pub fn run(args: &BakeArgs) -> Result<i32, CliError> {
             partial.display()
         );
     }
-    let range = plan.range();
-    let selected = range.len();
-    let shard_note = args.shard.map_or(String::new(), |s| {
-        format!(
-            ", shard {}/{} = entries {}..{} of {}",
-            s.index,
-            s.count,
-            range.start,
-            range.end,
-            spec.entries.len()
-        )
-    });
-    eprintln!(
-        "ocp-bake: {}: {selected} entries{shard_note}; solving {} on {jobs} threads",
-        spec.path.display(),
-        plan.to_solve()
+    print_plan(
+        args,
+        &spec.path,
+        PlanNote {
+            total: spec.entries.len(),
+            range: plan.range(),
+            to_solve: plan.to_solve(),
+            jobs,
+            sources: plan.sources(),
+            reused: plan.reused(),
+        },
     );
-    if args.resume {
-        let from = if plan.sources().is_empty() {
-            out.display().to_string()
-        } else {
-            plan.sources()
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(" and ")
-        };
-        println!("reused {} entries from {from}", plan.reused());
-    }
 
     let interrupt = Interrupt::install();
     let mut progress = Terminal::new("bake", interrupt.clone());
@@ -354,80 +485,25 @@ pub fn run(args: &BakeArgs) -> Result<i32, CliError> {
             interrupt.release();
             report
         }
-        BakeEnd::Stopped(s) => {
-            let signal = interrupt.signal().unwrap_or(super::interrupt::Signal::Interrupt);
-            let n = s.finished;
-            let what = if n == 0 {
-                " before any entry finished, so there was nothing to save".to_string()
-            } else if s.saved {
-                format!(
-                    ": {n} of {} entries are saved in {}; run the same command with --resume to solve the other {}",
-                    s.selected,
-                    s.checkpoint.display(),
-                    s.selected - n
-                )
-            } else {
-                format!(
-                    ": the checkpoint {} could not be written ({}), so the {n} finished entries are lost",
-                    s.checkpoint.display(),
-                    s.checkpoint_error.as_deref().unwrap_or("unknown error")
-                )
-            };
-            return Err(CliError {
-                code: signal.exit_code(),
-                message: format!(
-                    "interrupted by {}{what}; {} was not touched",
-                    signal.name(),
-                    out.display()
-                ),
-            });
-        }
+        BakeEnd::Stopped(s) => return Err(stopped_error(&s, &interrupt, out)),
     };
-    let outcomes = &report.outcomes;
-    let lib = &report.library;
-    let reused = report.reused;
-    if !outcomes.is_empty() {
-        print_table(outcomes);
-        println!();
-    }
-    if outcomes.len() == 1 {
-        let o = &outcomes[0];
-        let p = &o.entry.problem;
-        println!(
-            "problem {}: tf = {} s, N = {}, cost {}, start {:?}, end {:?}",
-            o.entry.name,
-            p.tf,
-            p.intervals,
-            p.cost.name(),
-            p.start,
-            p.end
-        );
-        println!("status: {}", o.entry.solve.status);
-    }
-    print_summary(&lib.entries);
-    if let Some(o) = outcomes.iter().max_by_key(|o| o.timing.wall) {
-        println!(
-            "slowest entry: {} ({:.2} s)",
-            o.entry.name,
-            o.timing.wall.as_secs_f64()
-        );
-    }
-    println!(
-        "wrote {} ({} entries, {reused} reused, {} solved now) in {:.1} s ({:.1} s solving on {jobs} threads)",
-        out.display(),
-        lib.entries.len(),
-        outcomes.len(),
-        t0.elapsed().as_secs_f64(),
-        report.solve_time.as_secs_f64()
-    );
-    let failed = lib
-        .entries
-        .iter()
-        .filter(|e| e.status != EntryStatus::Solved)
-        .count();
-    Ok(if failed > 0 && (args.strict || failed == lib.entries.len()) {
-        EXIT_FAILED
-    } else {
-        EXIT_OK
-    })
+    Ok(finish(
+        args,
+        &report,
+        &report.library.entries,
+        t0.elapsed(),
+        jobs,
+        |e: &Entry| {
+            let p = &e.problem;
+            format!(
+                "problem {}: tf = {} s, N = {}, cost {}, start {:?}, end {:?}",
+                e.name,
+                p.tf,
+                p.intervals,
+                p.cost.name(),
+                p.start,
+                p.end
+            )
+        },
+    ))
 }
