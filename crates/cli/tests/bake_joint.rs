@@ -184,3 +184,44 @@ fn spec_errors_are_one_line_naming_the_key_and_write_nothing() {
         assert!(!out.exists());
     }
 }
+
+#[test]
+fn shards_merge_back_into_the_single_bake() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = write(d.path(), "s.toml", &chain_spec(""));
+    let (s0, s1, all, fresh) = (
+        d.path().join("s0.lib"),
+        d.path().join("s1.lib"),
+        d.path().join("all.lib"),
+        d.path().join("fresh.lib"),
+    );
+    bake_to(&spec, &s0, &["--shard", "0/2"], 0);
+    bake_to(&spec, &s1, &["--shard", "1/2"], 0);
+    bake_to(&spec, &fresh, &[], 0);
+    let (so, _) = run_ok(
+        &[
+            "merge",
+            s1.to_str().unwrap(),
+            s0.to_str().unwrap(),
+            "-o",
+            all.to_str().unwrap(),
+            "--config",
+            spec.to_str().unwrap(),
+        ],
+        0,
+    );
+    assert!(so.contains("(4 entries)"), "{so}");
+    assert_eq!(std::fs::read(&all).unwrap(), std::fs::read(&fresh).unwrap());
+    let (_, se) = run_ok(
+        &[
+            "merge",
+            s0.to_str().unwrap(),
+            "-o",
+            all.to_str().unwrap(),
+            "--config",
+            spec.to_str().unwrap(),
+        ],
+        2,
+    );
+    assert!(se.contains("the inputs lack 2 of the 4 entries"), "{se}");
+}

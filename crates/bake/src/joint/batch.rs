@@ -347,3 +347,87 @@ impl JointPlan<'_> {
         })))
     }
 }
+
+/// Joins joint-space libraries baked from one spec (its shards), as [`crate::merge_files`]
+/// does for planar3: one robot (fingerprint and joints), no entry twice; with `spec` the
+/// entries are put back in spec order and every spec entry must be present with its hash
+/// (the result then equals a single bake byte for byte).
+pub fn merge_joint_files(inputs: &[PathBuf], spec: Option<&JointSpec>) -> Result<JointLibrary, BakeError> {
+    let Some(first) = inputs.first() else {
+        return Err(BakeError::Input("merge needs at least one library".into()));
+    };
+    let mut merged: Option<JointLibrary> = None;
+    let mut origin: HashMap<String, PathBuf> = HashMap::new();
+    for path in inputs {
+        let lib = jformat::read(path).map_err(|e| BakeError::Input(e.to_string()))?;
+        let m = merged.get_or_insert_with(|| JointLibrary {
+            entries: Vec::new(),
+            ..lib.clone()
+        });
+        if lib.robot_fingerprint != m.robot_fingerprint || lib.joint_names != m.joint_names {
+            return Err(BakeError::Input(format!(
+                "{}: baked for robot `{}` with other parameters than {} (robot `{}`); merge only shards of one robot",
+                path.display(),
+                lib.robot_name,
+                first.display(),
+                m.robot_name
+            )));
+        }
+        for e in lib.entries {
+            if let Some(other) = origin.get(&e.name) {
+                return Err(BakeError::Input(format!(
+                    "{}: entry {:?} is also in {}; merge each shard once",
+                    path.display(),
+                    e.name,
+                    other.display()
+                )));
+            }
+            origin.insert(e.name.clone(), path.clone());
+            m.entries.push(e);
+        }
+    }
+    let lib = merged.expect("at least one input");
+    let Some(spec) = spec else { return Ok(lib) };
+    if lib.robot_fingerprint != spec.fingerprint {
+        return Err(BakeError::Input(format!(
+            "the inputs were baked for robot `{}` with other parameters than {}'s robot; merge with the spec they were baked from",
+            lib.robot_name,
+            spec.path.display()
+        )));
+    }
+    let mut by_name: HashMap<String, JointEntry> =
+        lib.entries.into_iter().map(|e| (e.name.clone(), e)).collect();
+    let mut entries = Vec::with_capacity(spec.entries.len());
+    let mut missing = Vec::new();
+    for s in &spec.entries {
+        match by_name.remove(&s.name) {
+            Some(e) if e.problem_hash == s.hash => entries.push(e),
+            Some(e) => {
+                return Err(BakeError::Input(format!(
+                    "{}: entry {:?} solves another problem than {} defines under that name; re-bake that shard",
+                    origin[&e.name].display(),
+                    e.name,
+                    spec.path.display()
+                )));
+            }
+            None => missing.push(s.name.as_str()),
+        }
+    }
+    if let Some(name) = by_name.keys().min() {
+        return Err(BakeError::Input(format!(
+            "{}: entry {name:?} is not in {}; merge with the spec it was baked from",
+            origin[name].display(),
+            spec.path.display()
+        )));
+    }
+    if !missing.is_empty() {
+        return Err(BakeError::Input(format!(
+            "the inputs lack {} of the {} entries of {} (first: {:?}); bake the missing shard first (nothing was written)",
+            missing.len(),
+            spec.entries.len(),
+            spec.path.display(),
+            missing[0]
+        )));
+    }
+    Ok(JointLibrary { entries, ..lib })
+}

@@ -10,7 +10,7 @@ pub mod ik;
 pub mod solve;
 pub mod spec;
 
-pub use batch::{JointBake, JointPlan, solve_all_joint};
+pub use batch::{JointBake, JointPlan, merge_joint_files, solve_all_joint};
 pub use check::{check_joint_entries, check_joint_structure};
 pub use solve::solve_joint_entry;
 pub use spec::{JointSpec, JointSpecEntry, PoseTarget, joint_problem_hash};

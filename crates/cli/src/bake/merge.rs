@@ -2,9 +2,11 @@
 //! ([`bake::merge_files`](::bake::merge_files)).
 
 use crate::common::{CliError, EXIT_OK};
+use ::bake::joint::merge_joint_files;
 use ::bake::output::ensure_writable;
-use ::bake::{BakeSpec, merge_files};
+use ::bake::{AnySpec, merge_files};
 use clap::Args;
+use library::format::joint as jformat;
 use std::path::PathBuf;
 
 /// Flags of `ocp-bake merge`.
@@ -27,8 +29,43 @@ pub struct MergeArgs {
 
 /// Runs `ocp-bake merge`.
 pub fn run(args: &MergeArgs) -> Result<i32, CliError> {
-    let spec = args.config.as_deref().map(BakeSpec::from_file).transpose()?;
+    let spec = args.config.as_deref().map(AnySpec::from_file).transpose()?;
     ensure_writable(&args.out, "--out")?;
+    if args
+        .inputs
+        .first()
+        .is_some_and(|p| jformat::is_joint_library_file(p))
+    {
+        let spec = match spec {
+            None => None,
+            Some(AnySpec::Joint(s)) => Some(s),
+            Some(AnySpec::Task(s)) => {
+                return Err(CliError::input(format!(
+                    "{}: a planar3 spec, but the inputs are joint-space libraries; give the spec they were baked from",
+                    s.path.display()
+                )));
+            }
+        };
+        let lib = merge_joint_files(&args.inputs, spec.as_ref())?;
+        jformat::write(&args.out, &lib).map_err(|e| CliError::input(e.to_string()))?;
+        println!(
+            "merged {} libraries into {} ({} entries)",
+            args.inputs.len(),
+            args.out.display(),
+            lib.entries.len()
+        );
+        return Ok(EXIT_OK);
+    }
+    let spec = match spec {
+        None => None,
+        Some(AnySpec::Task(s)) => Some(s),
+        Some(AnySpec::Joint(s)) => {
+            return Err(CliError::input(format!(
+                "{}: a joint-space spec, but the inputs are planar3 libraries; give the spec they were baked from",
+                s.path.display()
+            )));
+        }
+    };
     let lib = merge_files(&args.inputs, spec.as_ref())?;
     library::write(&args.out, &lib).map_err(|e| CliError::input(e.to_string()))?;
     println!(
