@@ -225,3 +225,29 @@ fn shards_merge_back_into_the_single_bake() {
     );
     assert!(se.contains("the inputs lack 2 of the 4 entries"), "{se}");
 }
+
+#[test]
+fn an_ik_failure_is_a_failed_entry_and_the_bake_goes_on() {
+    let d = tempfile::tempdir().unwrap();
+    let text = chain_spec("").replace(
+        "[[grid]]",
+        "[[problem]]\nname = \"far\"\ntf = 1.0\nend_pose = [5.0, 0.0, 0.0, 0.0, 0.0, 0.0]\n\n[[grid]]",
+    );
+    let spec = write(d.path(), "s.toml", &text);
+    let out = d.path().join("a.lib");
+    let (so, _) = bake_to(&spec, &out, &[], 0);
+    assert!(so.contains("5 entries: 4 solved, 1 failed"), "{so}");
+    assert!(
+        so.contains("failed: far: IK failed for the end pose at (5.0000, 0.0000, 0.0000): IK did not reach"),
+        "{so}"
+    );
+    // --strict turns it into exit 3; the library is written all the same
+    std::fs::remove_file(&out).unwrap();
+    bake_to(&spec, &out, &["--strict"], 3);
+    let lib = jformat::read(&out).unwrap();
+    assert!(
+        matches!(&lib.entries[0].status, library::EntryStatus::Failed { reason } if reason.contains("IK"))
+    );
+    let (so, _) = run_ok(&["info", out.to_str().unwrap()], 0);
+    assert!(so.contains("reason: IK failed"), "{so}");
+}

@@ -216,18 +216,6 @@ pub fn joint_problem_hash(
     *h.finalize().as_bytes()
 }
 
-/// URDF's rotation `R = Rz(yaw) Ry(pitch) Rx(roll)`, row-major.
-pub fn rpy_matrix(roll: f64, pitch: f64, yaw: f64) -> [[f64; 3]; 3] {
-    let (sr, cr) = roll.sin_cos();
-    let (sp, cp) = pitch.sin_cos();
-    let (sy, cy) = yaw.sin_cos();
-    [
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ]
-}
-
 /// The tip pose and Jacobian at `q`.
 fn tip(model: &Model, q: &[f64]) -> (robot::chain::Pose<f64>, Vec<[f64; 6]>) {
     let mut data = Data::<f64>::new(model);
@@ -430,7 +418,11 @@ fn boundary(ctx: &Ctx, model: &Model, e: Ends, own: &str, at: &Range<usize>) -> 
         start,
         end: End::Pose(PoseTarget {
             position: [pose[0], pose[1], pose[2]],
-            rotation: rpy_matrix(pose[3], pose[4], pose[5]),
+            rotation: robot::chain::pose_from_xyz_rpy(
+                [pose[0], pose[1], pose[2]],
+                [pose[3], pose[4], pose[5]],
+            )
+            .rotation,
             twist,
             seed,
             qd_near: None,
