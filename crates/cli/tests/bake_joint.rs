@@ -250,4 +250,22 @@ fn an_ik_failure_is_a_failed_entry_and_the_bake_goes_on() {
     );
     let (so, _) = run_ok(&["info", out.to_str().unwrap()], 0);
     assert!(so.contains("reason: IK failed"), "{so}");
+    // plot draws planar3 libraries only, and says so
+    let svg = d.path().join("x.svg");
+    let (_, se) = run_ok(
+        &[
+            "plot",
+            out.to_str().unwrap(),
+            "--entry",
+            "0",
+            "-o",
+            svg.to_str().unwrap(),
+        ],
+        2,
+    );
+    assert!(
+        se.contains("a joint-space library; `ocp-bake plot` draws planar3 libraries only"),
+        "{se}"
+    );
+    assert!(!svg.exists());
 }

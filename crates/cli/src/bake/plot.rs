@@ -70,6 +70,12 @@ pub fn run(args: &PlotArgs) -> Result<i32, CliError> {
             args.out.display()
         )));
     }
+    if library::format::joint::is_joint_library_file(&args.library) {
+        return Err(CliError::input(format!(
+            "{}: a joint-space library; `ocp-bake plot` draws planar3 libraries only (list it with `ocp-bake info`)",
+            args.library.display()
+        )));
+    }
     let arm = load_robot(&args.robot)?;
     let lib = library::read_for_robot(&args.library, &arm.fingerprint(), &arm.name)
         .map_err(|e| CliError::input(e.to_string()))?;
