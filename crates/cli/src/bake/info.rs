@@ -51,6 +51,9 @@ fn entry_json(e: &Entry) -> serde_json::Value {
 /// Runs `ocp-bake info`.
 pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
     super::guard::input_file("LIB", &args.library)?;
+    if library::format::joint::is_joint_library_file(&args.library) {
+        return super::joint::info(args);
+    }
     // The header and the index first (what `deform` reads), then the entries: a file that is
     // no library is refused after its first bytes, whatever its size.
     let lib = library::LibraryFile::open(&args.library)

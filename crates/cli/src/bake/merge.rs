@@ -2,9 +2,11 @@
 //! ([`bake::merge_files`](::bake::merge_files)).
 
 use crate::common::{CliError, EXIT_OK, print_out, refuse_same_file};
+use ::bake::joint::merge_joint_files;
 use ::bake::output::ensure_writable;
-use ::bake::{BakeSpec, merge_files};
+use ::bake::{AnySpec, merge_files};
 use clap::Args;
+use library::format::joint as jformat;
 use std::path::PathBuf;
 
 /// Flags of `ocp-bake merge`.
@@ -34,16 +36,55 @@ pub fn run(args: &MergeArgs) -> Result<i32, CliError> {
     }
     super::guard::input_files(&inputs)?;
     refuse_same_file(&[("-o", &args.out)], &inputs)?;
-    let spec = args.config.as_deref().map(BakeSpec::from_file).transpose()?;
+    let spec = args.config.as_deref().map(AnySpec::from_file).transpose()?;
     if let Some(spec) = &spec {
-        refuse_same_file(
-            &[("-o", &args.out)],
-            &[("the spec's robot file", &spec.robot_path)],
-        )?;
+        let robot = match spec {
+            AnySpec::Task(s) => &s.robot_path,
+            AnySpec::Joint(s) => &s.robot_path,
+        };
+        refuse_same_file(&[("-o", &args.out)], &[("the spec's robot file", robot)])?;
     }
     ensure_writable(&args.out, "--out")?;
     // A bake writing the same file would lose this merge, or this merge its checkpoint.
     let _lock = super::guard::OutputLock::acquire(&args.out, "-o")?;
+    if args
+        .inputs
+        .first()
+        .is_some_and(|p| jformat::is_joint_library_file(p))
+    {
+        let spec = match spec {
+            None => None,
+            Some(AnySpec::Joint(s)) => Some(s),
+            Some(AnySpec::Task(s)) => {
+                return Err(CliError::input(format!(
+                    "{}: a planar3 spec, but the inputs are joint-space libraries; give the spec they were baked from",
+                    s.path.display()
+                )));
+            }
+        };
+        let lib = merge_joint_files(&args.inputs, spec.as_ref())?;
+        jformat::write(&args.out, &lib).map_err(|e| CliError::input(e.to_string()))?;
+        print_out(
+            &format!(
+                "merged {} libraries into {} ({} entries)\n",
+                args.inputs.len(),
+                args.out.display(),
+                lib.entries.len()
+            ),
+            "the report (the library was written)",
+        )?;
+        return Ok(EXIT_OK);
+    }
+    let spec = match spec {
+        None => None,
+        Some(AnySpec::Task(s)) => Some(s),
+        Some(AnySpec::Joint(s)) => {
+            return Err(CliError::input(format!(
+                "{}: a joint-space spec, but the inputs are planar3 libraries; give the spec they were baked from",
+                s.path.display()
+            )));
+        }
+    };
     let lib = merge_files(&args.inputs, spec.as_ref())?;
     library::write(&args.out, &lib).map_err(|e| CliError::input(e.to_string()))?;
     print_out(

@@ -9,12 +9,16 @@ use super::guard::{OutputLock, input_file};
 use super::interrupt::Interrupt;
 use crate::common::{CliError, EXIT_FAILED, EXIT_OK, fmt_num, note, print_out, refuse_same_file, shown};
 use crate::outln;
+use ::bake::joint::JointSpec;
 use ::bake::output::Shard;
 use ::bake::spec::MAX_ITER_LIMIT;
-use ::bake::{Bake, BakeEnd, BakeSpec, Outcome, Progress};
+use ::bake::spec::SolverConfig;
+use ::bake::{
+    AnySpec, Bake, BakeEnd, BakeReport, BakeSpec, BakedEntry, Finished, Outcome, Progress, Stopped,
+};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use library::{Entry, EntryStatus};
+use library::{Entry, EntryStatus, SolveRecord};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -91,12 +95,22 @@ pub struct SolverLimits {
 impl SolverLimits {
     /// Applies the limits to `spec` (recomputing its problem hashes).
     pub fn apply(&self, spec: &mut BakeSpec) {
-        let mut solver = spec.solver.clone();
+        spec.set_solver(self.over(&spec.solver));
+    }
+
+    /// Applies the limits to a joint-space spec (recomputing its problem hashes).
+    pub fn apply_joint(&self, spec: &mut JointSpec) {
+        spec.set_solver(self.over(&spec.solver));
+    }
+
+    /// The spec's solver settings with these limits over them.
+    fn over(&self, base: &SolverConfig) -> SolverConfig {
+        let mut solver = base.clone();
         if let Some(n) = self.max_iter {
             solver.max_iter = n as usize;
         }
         solver.max_time = self.max_time;
-        spec.set_solver(solver);
+        solver
     }
 }
 
@@ -181,22 +195,22 @@ impl Progress for Terminal {
         });
     }
 
-    fn finished(&mut self, done: usize, total: usize, failed: usize, o: &Outcome) {
+    fn finished(&mut self, done: usize, total: usize, failed: usize, o: &Finished<'_>) {
         match &self.bar {
             Some(b) => {
                 b.inc(1);
                 b.set_message(format!("{failed} failed"));
             }
             None => {
-                let what = match &o.entry.status {
+                let what = match o.status {
                     EntryStatus::Solved => "solved".to_string(),
                     EntryStatus::Failed { reason } => format!("FAILED: {reason}"),
                 };
                 note(&format!(
                     "ocp-bake: {} [{done}/{total}] {} {what} ({} SQP it, {:.2} s; {failed} failed so far)",
                     self.verb,
-                    shown(&o.entry.name),
-                    o.entry.solve.sqp_iterations,
+                    shown(o.name),
+                    o.solve.sqp_iterations,
                     o.timing.wall.as_secs_f64()
                 ));
             }
@@ -226,10 +240,10 @@ fn secs(d: Duration) -> String {
 }
 
 /// One row per solved entry: the statistics each solve reports.
-fn print_table(out: &mut String, outcomes: &[Outcome]) {
+pub fn print_table<E: BakedEntry>(out: &mut String, outcomes: &[Outcome<E>]) {
     let w = outcomes
         .iter()
-        .map(|o| shown(&o.entry.name).len())
+        .map(|o| shown(o.entry.name()).len())
         .max()
         .unwrap_or(4)
         .max(5);
@@ -249,12 +263,12 @@ fn print_table(out: &mut String, outcomes: &[Outcome]) {
         "LS s"
     );
     for o in outcomes {
-        let s = &o.entry.solve;
+        let s = o.entry.solve();
         let st = if o.solved() { "solved" } else { "FAILED" };
         outln!(
             out,
             "{:<w$}  {st:<7} {:>5} {:>6} {:>13} {:>10} {:>10} {:>8} {:>8} {:>8} {:>8}",
-            shown(&o.entry.name),
+            shown(o.entry.name()),
             s.sqp_iterations,
             s.qp_iterations,
             fmt_num(s.objective, 6),
@@ -269,10 +283,10 @@ fn print_table(out: &mut String, outcomes: &[Outcome]) {
 }
 
 /// The closing summary of a set of entries: counts, worst residuals, failures with reasons.
-pub fn print_summary(out: &mut String, entries: &[Entry]) {
-    let solved: Vec<&Entry> = entries
+pub fn print_summary<E: BakedEntry>(out: &mut String, entries: &[E]) {
+    let solved: Vec<&E> = entries
         .iter()
-        .filter(|e| e.status == EntryStatus::Solved)
+        .filter(|e| *e.status() == EntryStatus::Solved)
         .collect();
     let failed = entries.len() - solved.len();
     outln!(
@@ -281,26 +295,172 @@ pub fn print_summary(out: &mut String, entries: &[Entry]) {
         entries.len(),
         solved.len()
     );
-    let worst = |f: fn(&Entry) -> f64| {
+    let worst = |f: fn(&SolveRecord) -> f64| {
         solved
             .iter()
-            .max_by(|a, b| f(a).total_cmp(&f(b)))
-            .map(|e| (f(e), shown(&e.name)))
+            .max_by(|a, b| f(a.solve()).total_cmp(&f(b.solve())))
+            .map(|e| (f(e.solve()), shown(e.name())))
     };
-    if let Some((v, n)) = worst(|e| e.solve.max_defect) {
+    if let Some((v, n)) = worst(|s| s.max_defect) {
         outln!(out, "worst max defect: {v:.3e} ({n})");
     }
-    if let Some((v, n)) = worst(|e| e.solve.kkt_residual) {
+    if let Some((v, n)) = worst(|s| s.kkt_residual) {
         outln!(out, "worst KKT residual (relative): {v:.3e} ({n})");
     }
-    if let Some((v, n)) = worst(|e| e.solve.sqp_iterations as f64) {
+    if let Some((v, n)) = worst(|s| s.sqp_iterations as f64) {
         outln!(out, "most SQP iterations: {v} ({n})");
     }
     for e in entries {
-        if let EntryStatus::Failed { reason } = &e.status {
-            outln!(out, "failed: {}: {}", shown(&e.name), shown(reason));
+        if let EntryStatus::Failed { reason } = e.status() {
+            outln!(out, "failed: {}: {}", shown(e.name()), shown(reason));
         }
     }
+}
+
+/// The one-line error of a bake a signal stopped (exit 130 or 143).
+pub fn stopped_error(s: &Stopped, interrupt: &Interrupt, out: &std::path::Path) -> CliError {
+    let signal = interrupt.signal().unwrap_or(super::interrupt::Signal::Interrupt);
+    let n = s.finished;
+    let what = if n == 0 {
+        " before any entry finished, so there was nothing to save".to_string()
+    } else if s.saved {
+        format!(
+            ": {n} of {} entries are saved in {}; run the same command with --resume to solve the other {}",
+            s.selected,
+            s.checkpoint.display(),
+            s.selected - n
+        )
+    } else {
+        format!(
+            ": the checkpoint {} could not be written ({}), so the {n} finished entries are lost",
+            s.checkpoint.display(),
+            s.checkpoint_error.as_deref().unwrap_or("unknown error")
+        )
+    };
+    CliError {
+        code: signal.exit_code(),
+        message: format!(
+            "interrupted by {}{what}; {} was not touched",
+            signal.name(),
+            out.display()
+        ),
+    }
+}
+
+/// What [`print_plan`] reports of a planned bake.
+#[derive(Debug, Clone)]
+pub struct PlanNote<'a> {
+    /// Entries of the spec.
+    pub total: usize,
+    /// The entries this bake covers.
+    pub range: std::ops::Range<usize>,
+    /// How many it solves.
+    pub to_solve: usize,
+    /// Worker threads.
+    pub jobs: usize,
+    /// Where the reused entries come from.
+    pub sources: &'a [PathBuf],
+    /// How many are reused.
+    pub reused: usize,
+}
+
+/// The note on a bake's selection: entries, shard, how many to solve, and (with --resume)
+/// where the reused ones come from.
+pub fn print_plan(
+    out_text: &mut String,
+    args: &BakeArgs,
+    spec_path: &std::path::Path,
+    plan_note: PlanNote<'_>,
+) {
+    let PlanNote {
+        total,
+        range,
+        to_solve,
+        jobs,
+        sources,
+        reused,
+    } = plan_note;
+    let out = args.out.as_deref().unwrap_or(std::path::Path::new(""));
+    let shard_note = args.shard.map_or(String::new(), |s| {
+        format!(
+            ", shard {}/{} = entries {}..{} of {total}",
+            s.index, s.count, range.start, range.end,
+        )
+    });
+    note(&format!(
+        "ocp-bake: {}: {} entries{shard_note}; solving {to_solve} on {jobs} threads",
+        spec_path.display(),
+        range.len(),
+    ));
+    if args.resume {
+        let from = if sources.is_empty() {
+            out.display().to_string()
+        } else {
+            sources
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(" and ")
+        };
+        outln!(out_text, "reused {reused} entries from {from}");
+    }
+}
+
+/// The closing lines of a bake and its exit code: table, summary, slowest entry, the file.
+/// `text` holds the report's earlier lines; the whole report goes to stdout at once,
+/// checked (a lost report is exit 1; the library is written by then).
+pub fn finish<L, E: BakedEntry>(
+    mut text: String,
+    args: &BakeArgs,
+    report: &BakeReport<L, E>,
+    entries: &[E],
+    elapsed: Duration,
+    jobs: usize,
+    single: impl Fn(&E) -> String,
+) -> Result<i32, CliError> {
+    let (outcomes, reused, solve_time) = (&report.outcomes, report.reused, report.solve_time);
+    let out = args.out.as_deref().unwrap_or(std::path::Path::new(""));
+    let o = &mut text;
+    if !outcomes.is_empty() {
+        print_table(o, outcomes);
+        outln!(o);
+    }
+    if outcomes.len() == 1 {
+        let e = &outcomes[0].entry;
+        outln!(o, "{}", single(e));
+        outln!(o, "status: {}", shown(&e.solve().status));
+    }
+    print_summary(o, entries);
+    if let Some(s) = outcomes.iter().max_by_key(|s| s.timing.wall) {
+        outln!(
+            o,
+            "slowest entry: {} ({:.2} s)",
+            shown(s.entry.name()),
+            s.timing.wall.as_secs_f64()
+        );
+    }
+    outln!(
+        o,
+        "wrote {} ({} entries, {reused} reused, {} solved now) in {:.1} s ({:.1} s solving on {jobs} threads)",
+        out.display(),
+        entries.len(),
+        outcomes.len(),
+        elapsed.as_secs_f64(),
+        solve_time.as_secs_f64()
+    );
+    let failed = entries
+        .iter()
+        .filter(|e| *e.status() != EntryStatus::Solved)
+        .count();
+    print_out(
+        &text,
+        &format!("the report (the library {} was written)", out.display()),
+    )?;
+    Ok(if failed > 0 && (args.strict || failed == entries.len()) {
+        EXIT_FAILED
+    } else {
+        EXIT_OK
+    })
 }
 
 /// The checks of a bake's files before any work: the spec and the robot file are regular
@@ -335,14 +495,18 @@ pub fn run(args: &BakeArgs) -> Result<i32, CliError> {
     // From here to the batch's end a closed progress stream must not kill the bake.
     crate::common::ignore_sigpipe();
     guard_files(config, None, out)?;
-    // A large grid takes seconds to expand and check: say how large first.
+    // A large grid takes seconds to expand and check: say how large first (a joint spec's
+    // count is its own reader's; an error here is reported by that reader).
     if let Ok(n) = ::bake::spec::entry_count(config) {
         note(&format!(
             "ocp-bake: {}: {n} entries; expanding and checking them",
             config.display()
         ));
     }
-    let mut spec = BakeSpec::from_file(config)?;
+    let mut spec = match AnySpec::from_file(config)? {
+        AnySpec::Task(s) => s,
+        AnySpec::Joint(s) => return super::joint::bake(args, s, t0),
+    };
     let _lock = guard_files(config, Some(&spec.robot_path), out)?;
     args.limits.apply(&mut spec);
     let jobs = jobs_or_default(args.jobs);
@@ -371,37 +535,21 @@ pub fn run(args: &BakeArgs) -> Result<i32, CliError> {
             ::bake::resume::some_names(plan.dropped())
         ));
     }
-    let range = plan.range();
-    let selected = range.len();
-    let shard_note = args.shard.map_or(String::new(), |s| {
-        format!(
-            ", shard {}/{} = entries {}..{} of {}",
-            s.index,
-            s.count,
-            range.start,
-            range.end,
-            spec.entries.len()
-        )
-    });
-    note(&format!(
-        "ocp-bake: {}: {selected} entries{shard_note}; solving {} on {jobs} threads",
-        spec.path.display(),
-        plan.to_solve()
-    ));
     // The report goes to stdout at once at the end, checked: a lost report is exit 1.
-    let mut report_text = String::new();
-    if args.resume {
-        let from = if plan.sources().is_empty() {
-            out.display().to_string()
-        } else {
-            plan.sources()
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(" and ")
-        };
-        outln!(report_text, "reused {} entries from {from}", plan.reused());
-    }
+    let mut text = String::new();
+    print_plan(
+        &mut text,
+        args,
+        &spec.path,
+        PlanNote {
+            total: spec.entries.len(),
+            range: plan.range(),
+            to_solve: plan.to_solve(),
+            jobs,
+            sources: plan.sources(),
+            reused: plan.reused(),
+        },
+    );
 
     let interrupt = Interrupt::install();
     let mut progress = Terminal::new("bake", interrupt.clone());
@@ -410,88 +558,26 @@ pub fn run(args: &BakeArgs) -> Result<i32, CliError> {
             interrupt.release();
             report
         }
-        BakeEnd::Stopped(s) => {
-            let signal = interrupt.signal().unwrap_or(super::interrupt::Signal::Interrupt);
-            let n = s.finished;
-            let what = if n == 0 {
-                " before any entry finished, so there was nothing to save".to_string()
-            } else if s.saved {
-                format!(
-                    ": {n} of {} entries are saved in {}; run the same command with --resume to solve the other {}",
-                    s.selected,
-                    s.checkpoint.display(),
-                    s.selected - n
-                )
-            } else {
-                format!(
-                    ": the checkpoint {} could not be written ({}), so the {n} finished entries are lost",
-                    s.checkpoint.display(),
-                    s.checkpoint_error.as_deref().unwrap_or("unknown error")
-                )
-            };
-            return Err(CliError {
-                code: signal.exit_code(),
-                message: format!(
-                    "interrupted by {}{what}; {} was not touched",
-                    signal.name(),
-                    out.display()
-                ),
-            });
-        }
+        BakeEnd::Stopped(s) => return Err(stopped_error(&s, &interrupt, out)),
     };
-    let outcomes = &report.outcomes;
-    let lib = &report.library;
-    let reused = report.reused;
-    let o = &mut report_text;
-    if !outcomes.is_empty() {
-        print_table(o, outcomes);
-        outln!(o);
-    }
-    if outcomes.len() == 1 {
-        let e = &outcomes[0].entry;
-        let p = &e.problem;
-        outln!(
-            o,
-            "problem {}: tf = {} s, N = {}, cost {}, start {:?}, end {:?}",
-            shown(&e.name),
-            p.tf,
-            p.intervals,
-            p.cost.name(),
-            p.start,
-            p.end
-        );
-        outln!(o, "status: {}", shown(&e.solve.status));
-    }
-    print_summary(o, &lib.entries);
-    if let Some(s) = outcomes.iter().max_by_key(|s| s.timing.wall) {
-        outln!(
-            o,
-            "slowest entry: {} ({:.2} s)",
-            shown(&s.entry.name),
-            s.timing.wall.as_secs_f64()
-        );
-    }
-    outln!(
-        o,
-        "wrote {} ({} entries, {reused} reused, {} solved now) in {:.1} s ({:.1} s solving on {jobs} threads)",
-        out.display(),
-        lib.entries.len(),
-        outcomes.len(),
-        t0.elapsed().as_secs_f64(),
-        report.solve_time.as_secs_f64()
-    );
-    let failed = lib
-        .entries
-        .iter()
-        .filter(|e| e.status != EntryStatus::Solved)
-        .count();
-    print_out(
-        &report_text,
-        &format!("the report (the library {} was written)", out.display()),
-    )?;
-    Ok(if failed > 0 && (args.strict || failed == lib.entries.len()) {
-        EXIT_FAILED
-    } else {
-        EXIT_OK
-    })
+    finish(
+        text,
+        args,
+        &report,
+        &report.library.entries,
+        t0.elapsed(),
+        jobs,
+        |e: &Entry| {
+            let p = &e.problem;
+            format!(
+                "problem {}: tf = {} s, N = {}, cost {}, start {:?}, end {:?}",
+                shown(&e.name),
+                p.tf,
+                p.intervals,
+                p.cost.name(),
+                p.start,
+                p.end
+            )
+        },
+    )
 }
