@@ -89,4 +89,40 @@ pub enum DeformError {
         /// What inverse kinematics said.
         source: IkError,
     },
+    /// A joint-space boundary state has not the robot's number of joints.
+    #[error("the {which} joint state has {q} positions and {qd} velocities; the robot has {dof} joints")]
+    JointStateSize {
+        /// Which boundary.
+        which: Boundary,
+        /// Positions given.
+        q: usize,
+        /// Velocities given.
+        qd: usize,
+        /// Joints of the robot.
+        dof: usize,
+    },
+    /// A joint-space boundary state has a NaN or infinite component.
+    #[error("the {which} joint state of joint `{joint}` is not a finite number")]
+    JointStateNotFinite {
+        /// Which boundary.
+        which: Boundary,
+        /// Joint name.
+        joint: String,
+    },
+    /// A joint-space boundary state is outside the robot's position or velocity limits.
+    #[error("the {which} {quantity} {value} of joint `{joint}` is outside its limits [{lo}, {hi}]")]
+    JointStateOutsideLimits {
+        /// Which boundary.
+        which: Boundary,
+        /// Joint name.
+        joint: String,
+        /// "position" or "velocity".
+        quantity: &'static str,
+        /// The value given.
+        value: f64,
+        /// Lower limit.
+        lo: f64,
+        /// Upper limit.
+        hi: f64,
+    },
 }

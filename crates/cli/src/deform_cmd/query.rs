@@ -174,6 +174,14 @@ pub fn pose_message(which: Boundary, pose: &[f64; 3], err: &IkError) -> String {
     }
 }
 
+/// The joint-space flag that sets a boundary.
+fn joint_flag_of(which: deform::Boundary) -> &'static str {
+    match which {
+        deform::Boundary::Start => "--start-q",
+        deform::Boundary::End => "--goal-q",
+    }
+}
+
 /// Maps the deform crate's errors to one-line input errors.
 pub fn deform_error(e: DeformError, entry: &str) -> CliError {
     match e {
@@ -196,6 +204,27 @@ pub fn deform_error(e: DeformError, entry: &str) -> CliError {
         DeformError::BadSetting { name, value, problem } => {
             CliError::input(format!("setting {name} = {value}: {problem}; fix the flag"))
         }
+        DeformError::JointStateSize { which, q, qd, dof } => CliError::input(format!(
+            "{}: the {which} joint state has {q} positions and {qd} velocities; give {dof} of each (q1,...,qn,qd1,...,qdn)",
+            joint_flag_of(which)
+        )),
+        DeformError::JointStateNotFinite { which, joint } => CliError::input(format!(
+            "{}: the {which} joint state of `{}` is not a finite number; give finite numbers",
+            joint_flag_of(which),
+            shown(&joint)
+        )),
+        DeformError::JointStateOutsideLimits {
+            which,
+            joint,
+            quantity,
+            value,
+            lo,
+            hi,
+        } => CliError::input(format!(
+            "{}: the {which} {quantity} {value} of `{}` is outside its limits [{lo}, {hi}]; pick one inside",
+            joint_flag_of(which),
+            shown(&joint)
+        )),
         other @ (DeformError::BadTrajectory(_)
         | DeformError::SummaryMismatch { .. }
         | DeformError::StoredUnreachable { .. }) => CliError::input(format!(
