@@ -9,6 +9,9 @@ use robot::chain::{self, Data};
 
 const STEP: f64 = 0.5e-3;
 
+/// A disturbance tau_d,i(t) and its name.
+type Disturbance = (&'static str, Box<dyn Fn(f64, usize) -> f64>);
+
 struct Outcome {
     /// Largest |e_i| / e_max_i, |edot_i| / edot_max_i and torque excess over the enclosure.
     e_ratio: f64,
@@ -69,8 +72,8 @@ fn simulate(
             .partition_point(|ir| ir.t1 <= t)
             .min(r.intervals.len() - 1);
         let ir = &r.intervals[c];
-        for i in 0..n {
-            if !(tau[i] >= ir.torque_lo[i] && tau[i] <= ir.torque_hi[i]) {
+        for (i, t) in tau.iter().enumerate() {
+            if !(*t >= ir.torque_lo[i] && *t <= ir.torque_hi[i]) {
                 out.torque_outside += 1;
             }
         }
@@ -117,7 +120,7 @@ fn closed_loop_stays_inside_every_bound() {
     let (kp, kv) = (kp.to_vec(), kv.to_vec());
     // resonant bang-bang: the sign of sin at each joint's natural frequency sqrt(kp)
     let omega: Vec<f64> = kp.iter().map(|k| k.sqrt()).collect();
-    let cases: Vec<(&str, Box<dyn Fn(f64, usize) -> f64>)> = vec![
+    let cases: Vec<Disturbance> = vec![
         ("constant +", Box::new(move |_, _| d_bar)),
         ("constant -", Box::new(move |_, _| -d_bar)),
         (
