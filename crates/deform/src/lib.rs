@@ -116,9 +116,9 @@ pub use fallback::{
 pub use grid::{GridInterval, SuperimposedGrid, superimposed_grid};
 pub use joint::JointSampler;
 pub use joint_space::{
-    Dual2, JOINT_REFINE_BUDGET, JointBinding, JointChecker, JointDeformed, JointGoal, JointIntervalReport,
-    JointReport, JointSettings, JointStored, JointTracking, JointVerdict, LIMIT_DEPTH, LimitKind,
-    joint_retarget,
+    Dual2, DualN, JOINT_REFINE_BUDGET, JointBinding, JointChecker, JointDeformed, JointGoal,
+    JointIntervalReport, JointReport, JointSettings, JointStored, JointTracking, JointVerdict, LIMIT_DEPTH,
+    LimitKind, joint_retarget,
 };
 pub use lte::{Deformed, Goal, retarget};
 pub use select::{Candidate, EntryMetric, nearest_entry, nearest_entry_with, rank_entries};

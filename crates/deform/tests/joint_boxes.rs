@@ -110,7 +110,11 @@ fn the_mean_value_form_tightens_the_undisturbed_enclosure() {
     let stored = JointStored::from_entry(&panda_reach(&chain), &chain).unwrap();
     let goal = shifted_goal(&[0.1, 0.05, 0.0, -0.05, 0.0, 0.1, 0.0]);
     let width = |mv: bool| {
-        let c = JointChecker::new(&chain, JointSettings::default().mean_value(mv)).unwrap();
+        let c = JointChecker::new(
+            &chain,
+            JointSettings::default().mean_value(mv).mean_value_band(0.0),
+        )
+        .unwrap();
         let r = c.check(&stored, &goal).unwrap();
         r.intervals
             .iter()

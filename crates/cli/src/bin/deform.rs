@@ -15,6 +15,12 @@ fn main() {
             )),
         );
     }
+    // a joint-space library takes the joint mode's flags; everything else is planar3's
+    let raw: Vec<std::ffi::OsString> = std::env::args_os().collect();
+    if deform_cmd::joint::wants_joint_mode(&raw) {
+        let args = deform_cmd::joint::JointDeformArgs::parse_from(raw);
+        exit_with("deform", deform_cmd::joint::run(&args))
+    }
     let args = DeformArgs::parse();
     exit_with("deform", deform_cmd::run(&args))
 }

@@ -24,6 +24,13 @@ pub const JOINT_REFINE_BUDGET: u32 = 256;
 /// interval before the proof is given up (2^-12 of the interval).
 pub const LIMIT_DEPTH: u32 = 12;
 
+/// The plain inverse-inertia bound of a box is kept when within this factor of the value at
+/// the box's centre (else the centred enclosure is computed too).
+const PLAIN_SLACK: f64 = 1.25;
+
+/// The fixed point's first guess of |e|: the bound from the point values of |M^-1| times this.
+const FIRST_GUESS: f64 = 1.05;
+
 /// Largest number of iterations of the tracking bound's fixed point.
 const FIXED_POINT_ITERATIONS: usize = 16;
 
@@ -54,9 +61,17 @@ pub struct JointSettings {
     pub refine_budget: u32,
     /// Bisection depth of the position and velocity limit proofs.
     pub limit_depth: u32,
-    /// Intersect every torque enclosure with its mean-value form ([`super::mvf`]).
+    /// Intersect a torque enclosure with its mean-value form ([`super::mvf`]) where the
+    /// plain enclosure reaches `mean_value_band` x tau_max on some joint.
     pub mean_value: bool,
+    /// Fraction of a joint's limit from which the mean-value form is applied (0: always;
+    /// it costs about six plain evaluations, and far from every limit the plain enclosure
+    /// decides alone).
+    pub mean_value_band: f64,
 }
+
+/// The default [`JointSettings::mean_value_band`].
+pub const MEAN_VALUE_BAND: f64 = 0.5;
 
 impl Default for JointSettings {
     fn default() -> Self {
@@ -67,6 +82,7 @@ impl Default for JointSettings {
             refine_budget: JOINT_REFINE_BUDGET,
             limit_depth: LIMIT_DEPTH,
             mean_value: true,
+            mean_value_band: MEAN_VALUE_BAND,
         }
     }
 }
@@ -100,6 +116,11 @@ impl JointSettings {
     /// Turns the mean-value form on or off.
     pub fn mean_value(mut self, on: bool) -> Self {
         self.mean_value = on;
+        self
+    }
+    /// Sets the fraction of a limit from which the mean-value form is applied.
+    pub fn mean_value_band(mut self, band: f64) -> Self {
+        self.mean_value_band = band;
         self
     }
 }
@@ -310,6 +331,7 @@ struct Workspace {
     qi: Vec<Interval>,
     qdi: Vec<Interval>,
     rows: Vec<f64>,
+    w_centre: Vec<f64>,
     w: Vec<f64>,
     g: Vec<f64>,
     fq: Vec<f64>,
@@ -347,6 +369,7 @@ impl Workspace {
             qi: zi.clone(),
             qdi: zi,
             rows: vec![0.0; n],
+            w_centre: vec![0.0; n],
             w: vec![0.0; n],
             g: vec![0.0; n],
             fq: vec![0.0; n],
@@ -445,6 +468,13 @@ impl JointChecker {
         }
         if !(settings.d_bar.is_finite() && settings.d_bar >= 0.0) {
             return bad("d_bar", settings.d_bar, "must be a finite number >= 0");
+        }
+        if !(settings.mean_value_band >= 0.0 && settings.mean_value_band.is_finite()) {
+            return bad(
+                "mean_value_band",
+                settings.mean_value_band,
+                "must be a finite number >= 0",
+            );
         }
         let (kp, kv) = match &settings.gains {
             Some((kp, kv)) => (kp.clone(), kv.clone()),
@@ -818,8 +848,7 @@ impl JointChecker {
                 for i in 0..ws.n {
                     ws.qi[i] = ws.q[i] + sym(ws.g[i]);
                 }
-                self.inertia_enclosure(ws);
-                if row_sums(&ws.di.m, &mut ws.minv, &mut ws.rows) {
+                if self.inertia_enclosure(ws) {
                     for i in 0..ws.n {
                         ws.w[i] = ws.w[i].max(ws.rows[i]);
                     }
@@ -847,15 +876,31 @@ impl JointChecker {
         true
     }
 
-    /// An enclosure of M(q) over the box ws.qi into ws.di.m: the plain interval CRBA
-    /// intersected with its centred form M(q_c) + sum_i dM/dq_i(Q) [-r_i, r_i], q_c the
+    /// The row sums of |M^-1| over the box ws.qi into ws.rows (`false` if no bound holds),
+    /// from the plain interval CRBA or, where that is too wide, an enclosure of M(q) over
+    /// the box: the plain interval CRBA intersected with its centred form M(q_c) + sum_i dM/dq_i(Q) [-r_i, r_i], q_c the
     /// box's midpoint and r its radius (the mean-value theorem: M(q) - M(q_c) =
     /// sum_i dM/dq_i(xi) (q_i - q_c,i) for some xi in the box), the partial derivatives
     /// enclosed by the CRBA on [`DualN`] with one direction per joint. The plain form is loose by the interval dependency of
     /// the recursion, which amplified by the light wrist's M^-1 defeats the inverse bound
     /// on boxes a few hundredths of a radian wide; the centred form's excess is quadratic.
-    fn inertia_enclosure(&self, ws: &mut Workspace) {
+    fn inertia_enclosure(&self, ws: &mut Workspace) -> bool {
         let n = ws.n;
+        // the plain CRBA first: on narrow boxes it is nearly as tight, at an eighth of the
+        // cost; it is kept when within PLAIN_SLACK of the value at the box's centre
+        for i in 0..n {
+            ws.qc[i] = Interval::point(ws.qi[i].mid());
+        }
+        chain::crba(&self.model, &mut ws.di, &ws.qc);
+        let centre_ok = row_sums(&ws.di.m, &mut ws.minv, &mut ws.w_centre);
+        chain::crba(&self.model, &mut ws.di, &ws.qi);
+        let plain_ok = row_sums(&ws.di.m, &mut ws.minv, &mut ws.rows);
+        if plain_ok && centre_ok && (0..n).all(|i| ws.rows[i] <= PLAIN_SLACK * ws.w_centre[i]) {
+            return true;
+        }
+        if plain_ok {
+            ws.w_centre.copy_from_slice(&ws.rows);
+        }
         let mut rad = [0.0f64; INERTIA_DIRECTIONS];
         for i in 0..n {
             let c = ws.qi[i].mid();
@@ -893,6 +938,21 @@ impl JointChecker {
                 ws.di.m[k] = m.v.intersect(centred).unwrap_or(m.v);
             }
         }
+        let centred_ok = row_sums(&ws.di.m, &mut ws.minv, &mut ws.rows);
+        match (centred_ok, plain_ok) {
+            (true, true) => {
+                for i in 0..n {
+                    ws.rows[i] = ws.rows[i].min(ws.w_centre[i]);
+                }
+                true
+            }
+            (true, false) => true,
+            (false, true) => {
+                ws.rows.copy_from_slice(&ws.w_centre);
+                true
+            }
+            (false, false) => false,
+        }
     }
 
     /// The tracking bound (the L1 bound of docs/method.md §5) by its fixed point: a guess g
@@ -917,13 +977,28 @@ impl JointChecker {
         if d_bar == 0.0 {
             return true;
         }
+        // the first guess: the point row sums at every cell's midpoint, with a margin
         ws.g.iter_mut().for_each(|v| *v = 0.0);
+        for c in 0..ws.cells.len() {
+            let g = ws.cells[c].g;
+            self.boxes(ws, c, 0.5 * (g.t0 + g.t1), 0.5 * (g.t0 + g.t1));
+            for i in 0..n {
+                ws.qi[i] = Interval::point(ws.q[i].mid());
+            }
+            chain::crba(&self.model, &mut ws.di, &ws.qi);
+            if row_sums(&ws.di.m, &mut ws.minv, &mut ws.rows) {
+                for i in 0..n {
+                    let e = self.gain_e[i] * d_bar * ws.rows[i] * FIRST_GUESS;
+                    ws.g[i] = ws.g[i].max(e);
+                }
+            }
+        }
         for it in 0..FIXED_POINT_ITERATIONS {
             tr.iterations = it as u32 + 1;
             if !self.minv_sup(ws) {
                 return false;
             }
-            let mut closed = it > 0;
+            let mut closed = true;
             for i in 0..n {
                 let w = mul_up(d_bar, ws.w[i]);
                 let e = mul_up(self.gain_e[i], w);
@@ -962,7 +1037,8 @@ impl JointChecker {
         }
         chain::inverse_dynamics(&self.model, &mut ws.di, &ws.qi, &ws.qdi, &ws.qdd);
         ws.tau.copy_from_slice(&ws.di.tau);
-        if self.settings.mean_value {
+        let near = (0..n).any(|i| !(ws.tau[i].mag() <= self.settings.mean_value_band * self.tau_max[i]));
+        if self.settings.mean_value && near {
             let t0 = ws.cells[c].g.t0;
             let n0 = c * n;
             let mv = ws.mvf.torque(

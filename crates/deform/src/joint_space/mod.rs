@@ -36,5 +36,5 @@ pub use check::{
     JointTracking, JointVerdict, LIMIT_DEPTH, LimitKind,
 };
 pub use lte::{JointDeformed, JointGoal, joint_retarget};
-pub use mvf::Dual2;
+pub use mvf::{Dual2, DualN};
 pub use stored::JointStored;

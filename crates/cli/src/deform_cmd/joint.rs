@@ -1,0 +1,454 @@
+//! `deform` on a joint-space library (any serial chain, issue 12 §3): the library file is a
+//! `library::format::joint` file, the robot a chain overlay (e.g. robots/panda.toml), the
+//! goal a joint state. [`wants_joint_mode`] decides from the raw arguments, before clap
+//! parses them, so that planar3's flags, help and messages stay exactly as they are.
+//!
+//! Entry selection (without --entry): among the usable entries, the one whose (stored) end
+//! state is nearest to the goal's, and when --start-q is given whose start is nearest too,
+//! by d^2 = sum_i (q_i - q*_i)^2 + (VELOCITY_WEIGHT (qdot_i - qdot*_i))^2 (rad^2; a velocity
+//! difference of 1 rad/s weighs as VELOCITY_WEIGHT rad), the entry's velocities time-scaled
+//! to --time. Ties go to the earlier entry.
+
+use crate::common::{CliError, EXIT_INFEASIBLE, EXIT_OK, print_out, shown};
+use clap::Parser;
+use collocation::JointState;
+use deform::{JointChecker, JointGoal, JointReport, JointSettings, JointStored, JointVerdict, LimitKind};
+use library::JointLibrary;
+use serde::Serialize;
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+
+/// The weight (s) of a velocity difference in the entry-selection metric (module docs): the
+/// distance a joint covers in 0.1 s at that velocity difference.
+pub const VELOCITY_WEIGHT: f64 = 0.1;
+
+/// What `--help` prints after the flags in the joint mode.
+pub const AFTER_HELP: &str = "\
+Example (a Panda library, a goal joint state q1..q7 then qdot1..qdot7):
+  deform --library trajectories/panda.lib --robot robots/panda.toml \\
+         --goal-q 1.0,-0.35,0,-2.2,0,1.9,0.785,1.2,0.6,0,0.6,0,0,0 --time 0.8 --d-bar 1.2
+
+Output: a header (robot, library, chosen entry and its distance, grid, tracking bounds), one
+row per joint with its binding interval, torque bound, limit and margin; the last line is the
+verdict. --json prints the whole report (every interval, the joint names) as one document.
+
+Exit codes:
+  0  feasible: every torque bound within its limit, positions and velocities proven within theirs
+  1  internal error; the report could not be written
+  2  bad input: flags, robot file, library file, a goal of the wrong size, not finite or
+     outside the joint limits (one line on stderr naming the problem and the fix)
+  3  infeasible (in fact, or undecided within the refinement budget)";
+
+/// The flags of `deform` on a joint-space library.
+#[derive(Debug, Parser)]
+#[command(name = "deform", version, about = "Deform a stored joint-space trajectory of a serial arm and check it soundly", after_help = AFTER_HELP)]
+pub struct JointDeformArgs {
+    /// Joint-space trajectory library baked by `ocp-bake` for the robot.
+    #[arg(long, value_name = "LIB")]
+    pub library: PathBuf,
+    /// The chain's robot file (TOML overlay naming a URDF, e.g. robots/panda.toml); required
+    /// with a joint library, and must be the robot the library was baked for.
+    #[arg(long, value_name = "FILE")]
+    pub robot: PathBuf,
+    /// New end state q1,...,qn,qdot1,...,qdotn (rad, rad/s) [default: the entry's end].
+    #[arg(long, value_name = "Q..,QDOT..", allow_hyphen_values = true)]
+    pub goal_q: Option<String>,
+    /// New start state q1,...,qn,qdot1,...,qdotn [default: the entry's start].
+    #[arg(long, value_name = "Q..,QDOT..", allow_hyphen_values = true)]
+    pub start_q: Option<String>,
+    /// Motion time t_h (s, > 0) [default: the entry's tf].
+    #[arg(long = "time", value_name = "T_H", allow_hyphen_values = true)]
+    pub time: Option<String>,
+    /// d_bar: bound on every component of the disturbance torque (N m, >= 0).
+    #[arg(long, value_name = "D_BAR", default_value = "0", allow_hyphen_values = true)]
+    pub d_bar: String,
+    /// K, the number of equal deformation segments (1..=65536).
+    #[arg(long, value_name = "K", default_value = "16", allow_hyphen_values = true)]
+    pub segments: String,
+    /// Interval evaluations the refinement may spend where the verdict is decided
+    /// (0..=1048576).
+    #[arg(long, value_name = "N", default_value = "256", allow_hyphen_values = true)]
+    pub refine_budget: String,
+    /// Deform this entry instead of the nearest one: its name or 0-based index.
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub entry: Option<String>,
+    /// Print one JSON document instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Whether the raw arguments name a joint-space library (`--library X` or `--library=X`, X
+/// a joint library file).
+pub fn wants_joint_mode(args: &[OsString]) -> bool {
+    let mut it = args.iter().skip(1);
+    while let Some(a) = it.next() {
+        let s = a.to_string_lossy();
+        let path = if s == "--library" {
+            it.next().map(PathBuf::from)
+        } else {
+            s.strip_prefix("--library=").map(PathBuf::from)
+        };
+        if let Some(p) = path {
+            return library::format::joint::is_joint_library_file(&p);
+        }
+    }
+    false
+}
+
+/// Parses a finite number.
+fn number(flag: &str, text: &str) -> Result<f64, CliError> {
+    match text.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(CliError::input(format!(
+            "{flag} takes a finite number, got `{}`",
+            shown(text)
+        ))),
+    }
+}
+
+/// Parses a joint state of `n` positions then `n` velocities.
+fn joint_state(flag: &str, text: &str, n: usize) -> Result<JointState, CliError> {
+    let parts: Vec<&str> = text.split(',').collect();
+    if parts.len() != 2 * n {
+        return Err(CliError::input(format!(
+            "{flag} takes {} comma-separated numbers (q1..q{n}, then qdot1..qdot{n}), got {}",
+            2 * n,
+            parts.len()
+        )));
+    }
+    let v: Vec<f64> = parts.iter().map(|p| number(flag, p)).collect::<Result<_, _>>()?;
+    Ok(JointState {
+        q: v[..n].to_vec(),
+        qd: v[n..].to_vec(),
+    })
+}
+
+/// d^2 of the module docs between a stored state (velocities times `r`) and a goal state.
+fn distance2(stored: &JointState, r: f64, goal: &JointState) -> f64 {
+    (0..goal.q.len())
+        .map(|i| {
+            let dq = stored.q[i] - goal.q[i];
+            let dv = VELOCITY_WEIGHT * (stored.qd[i] * r - goal.qd[i]);
+            dq * dq + dv * dv
+        })
+        .sum()
+}
+
+/// How the entry was chosen.
+#[derive(Debug, Serialize)]
+struct Selection {
+    entry: String,
+    index: usize,
+    selected_by: &'static str,
+    /// sqrt(d^2) of the module docs (rad); `None` when chosen by --entry or without a goal.
+    distance: Option<f64>,
+}
+
+/// The chosen entry.
+fn select(
+    lib: &JointLibrary,
+    n: usize,
+    wanted: Option<&str>,
+    goal: &JointGoal,
+) -> Result<Selection, CliError> {
+    if let Some(w) = wanted {
+        let idx = match w.parse::<usize>() {
+            Ok(i) if i < lib.entries.len() => Some(i),
+            _ => lib.entries.iter().position(|e| e.name == w),
+        };
+        let Some(index) = idx else {
+            return Err(CliError::input(format!(
+                "--entry {}: no such entry (by name or index) in the library of {} entries; `ocp-bake info LIB` lists them",
+                shown(w),
+                lib.entries.len()
+            )));
+        };
+        return Ok(Selection {
+            entry: lib.entries[index].name.clone(),
+            index,
+            selected_by: "--entry",
+            distance: None,
+        });
+    }
+    let mut best: Option<(f64, usize)> = None;
+    for (i, e) in lib.entries.iter().enumerate() {
+        if !e.is_usable(n) {
+            continue;
+        }
+        let r = goal.motion_time.map_or(1.0, |t_h| e.problem.tf / t_h);
+        let traj = e.trajectory.as_ref().expect("usable entries hold a trajectory");
+        let last = traj.nodes() - 1;
+        let at = |j: usize| JointState {
+            q: traj.q_at(j).to_vec(),
+            qd: traj.qd_at(j).to_vec(),
+        };
+        let mut d2 = 0.0;
+        if let Some(g) = &goal.end {
+            d2 += distance2(&at(last), r, g);
+        }
+        if let Some(g) = &goal.start {
+            d2 += distance2(&at(0), r, g);
+        }
+        if best.is_none_or(|(b, _)| d2 < b) {
+            best = Some((d2, i));
+        }
+    }
+    let Some((d2, index)) = best else {
+        return Err(CliError::input(format!(
+            "the library has no solved entry of {n} joints to deform; re-bake it with ocp-bake"
+        )));
+    };
+    let any_goal = goal.end.is_some() || goal.start.is_some();
+    Ok(Selection {
+        entry: lib.entries[index].name.clone(),
+        index,
+        selected_by: if any_goal {
+            "nearest end state"
+        } else {
+            "first solved entry"
+        },
+        distance: any_goal.then(|| d2.sqrt()),
+    })
+}
+
+/// The JSON document.
+#[derive(Serialize)]
+struct Document<'a> {
+    schema_version: u32,
+    mode: &'static str,
+    robot: String,
+    robot_file: String,
+    library: String,
+    selection: &'a Selection,
+    goal: &'a JointGoal,
+    verdict_line: String,
+    exit_code: i32,
+    report: &'a JointReport,
+}
+
+/// The verdict in one line.
+fn verdict_line(r: &JointReport) -> String {
+    let name = |j: usize| shown(&r.joint_names[j]);
+    match r.verdict {
+        JointVerdict::Feasible => format!(
+            "verdict: FEASIBLE (smallest torque margin {:.1} % of tau_max)",
+            100.0 * r.margin
+        ),
+        JointVerdict::TorqueLimit { interval, joint } => {
+            let iv = &r.intervals[interval];
+            if let Some(p) = &r.refinement.in_fact {
+                format!(
+                    "verdict: INFEASIBLE in fact: the undisturbed torque of {} is {:.3} N m at t = {:.4} s, above its limit {:.3} N m",
+                    name(p.joint),
+                    p.torque,
+                    p.t,
+                    p.tau_max
+                )
+            } else {
+                format!(
+                    "verdict: INFEASIBLE (undecided within budget): the torque bound of {} on [{:.4}, {:.4}] s exceeds its limit by {:.1} % and no point value does; a larger --refine-budget may prove it",
+                    name(joint),
+                    iv.t0,
+                    iv.t1,
+                    -100.0 * r.margin
+                )
+            }
+        }
+        JointVerdict::JointLimit {
+            interval,
+            joint,
+            kind,
+            certain,
+        } => {
+            let iv = &r.intervals[interval];
+            let what = match kind {
+                LimitKind::Position => "position",
+                LimitKind::Velocity => "velocity",
+            };
+            if certain {
+                format!(
+                    "verdict: INFEASIBLE in fact: the desired {what} of {} leaves its limit on [{:.4}, {:.4}] s",
+                    name(joint),
+                    iv.t0,
+                    iv.t1
+                )
+            } else {
+                format!(
+                    "verdict: INFEASIBLE (undecided): the desired {what} of {} could not be proven within its limit on [{:.4}, {:.4}] s",
+                    name(joint),
+                    iv.t0,
+                    iv.t1
+                )
+            }
+        }
+        JointVerdict::TrackingUnbounded => {
+            "verdict: INFEASIBLE (undecided): the tracking-error bound does not close at this d_bar"
+                .to_string()
+        }
+    }
+}
+
+/// The text table.
+fn render(robot: &str, lib: &Path, sel: &Selection, r: &JointReport) -> String {
+    let mut s = String::new();
+    s.push_str(&format!(
+        "robot: {} ({} joints)\n",
+        shown(robot),
+        r.joint_names.len()
+    ));
+    s.push_str(&format!("library: {}\n", shown(&lib.display().to_string())));
+    s.push_str(&format!(
+        "entry: {} (#{}, {}{})\n",
+        shown(&sel.entry),
+        sel.index,
+        sel.selected_by,
+        sel.distance
+            .map_or(String::new(), |d| format!(", distance {d:.4}"))
+    ));
+    s.push_str(&format!(
+        "motion time {:.4} s, K = {}, {} grid intervals, d_bar = {} N m, {} interval evaluations\n",
+        r.motion_time,
+        r.segments,
+        r.intervals.len(),
+        r.d_bar,
+        r.evaluations
+    ));
+    let w = r
+        .joint_names
+        .iter()
+        .map(|n| shown(n).len())
+        .max()
+        .unwrap_or(5)
+        .max(5);
+    s.push_str(&format!(
+        "{:<w$}  {:>17}  {:>10}  {:>9}  {:>8}  {:>9}  {:>9}\n",
+        "joint", "binding interval", "bound N m", "limit", "margin", "|e| rad", "|edot|"
+    ));
+    for (i, name) in r.joint_names.iter().enumerate() {
+        let (iv, bound, margin) = match &r.binding_per_joint.get(i).copied().flatten() {
+            Some(b) => (
+                format!("[{:.3}, {:.3}]", b.t0, b.t1),
+                format!("{:.3}", b.bound),
+                format!("{:.1} %", 100.0 * b.relative_margin),
+            ),
+            None => ("-".into(), "-".into(), "-".into()),
+        };
+        s.push_str(&format!(
+            "{:<w$}  {:>17}  {:>10}  {:>9.3}  {:>8}  {:>9.2e}  {:>9.2e}\n",
+            shown(name),
+            iv,
+            bound,
+            r.tau_max[i],
+            margin,
+            r.tracking.e_max.get(i).copied().unwrap_or(0.0),
+            r.tracking.edot_max.get(i).copied().unwrap_or(0.0),
+        ));
+    }
+    s.push_str(&verdict_line(r));
+    s.push('\n');
+    s
+}
+
+/// Runs `deform` on a joint-space library and returns its exit code.
+pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
+    let robot_shown = shown(&args.robot.display().to_string());
+    if !robot::chain::is_chain_file(&args.robot) {
+        return Err(CliError::input(format!(
+            "--robot {robot_shown}: a joint-space library needs the chain's robot file (a TOML overlay naming a URDF, e.g. robots/panda.toml), not a planar3 file"
+        )));
+    }
+    let chain = robot::Chain::from_file(&args.robot).map_err(|e| {
+        CliError::input(format!(
+            "--robot {robot_shown}: {}",
+            e.to_string().replace('\n', " ")
+        ))
+    })?;
+    let lib = library::format::joint::read_for_robot(&args.library, &chain.fingerprint(), &chain.model.name)
+        .map_err(|e| {
+            CliError::input(format!(
+                "--library {}: {}; pass the robot file it was baked for",
+                shown(&args.library.display().to_string()),
+                e.to_string().replace('\n', " ")
+            ))
+        })?;
+    let n = chain.dof();
+    let mut goal = JointGoal::default();
+    if let Some(t) = &args.time {
+        let t_h = number("--time", t)?;
+        if !(t_h > 0.0) {
+            return Err(CliError::input(format!(
+                "--time {t_h}: the motion time must be > 0 s; give e.g. --time 0.8"
+            )));
+        }
+        goal.motion_time = Some(t_h);
+    }
+    goal.end = args
+        .goal_q
+        .as_deref()
+        .map(|t| joint_state("--goal-q", t, n))
+        .transpose()?;
+    goal.start = args
+        .start_q
+        .as_deref()
+        .map(|t| joint_state("--start-q", t, n))
+        .transpose()?;
+    let d_bar = number("--d-bar", &args.d_bar)?;
+    let segments = match args.segments.trim().parse::<usize>() {
+        Ok(k) if (1..=65536).contains(&k) => k,
+        _ => {
+            return Err(CliError::input(format!(
+                "--segments {}: K must be an integer in 1..=65536",
+                shown(&args.segments)
+            )));
+        }
+    };
+    let budget = match args.refine_budget.trim().parse::<u32>() {
+        Ok(b) if b <= deform::MAX_REFINE_BUDGET => b,
+        _ => {
+            return Err(CliError::input(format!(
+                "--refine-budget {}: give an integer in 0..={}",
+                shown(&args.refine_budget),
+                deform::MAX_REFINE_BUDGET
+            )));
+        }
+    };
+    let sel = select(&lib, n, args.entry.as_deref(), &goal)?;
+    let entry = &lib.entries[sel.index];
+    let stored =
+        JointStored::from_entry(entry, &chain).map_err(|e| super::query::deform_error(e, &entry.name))?;
+    let settings = JointSettings::default()
+        .d_bar(d_bar)
+        .segments(segments)
+        .refine_budget(budget);
+    let checker =
+        JointChecker::new(&chain, settings).map_err(|e| super::query::deform_error(e, &entry.name))?;
+    let report = checker
+        .check(&stored, &goal)
+        .map_err(|e| super::query::deform_error(e, &entry.name))?;
+    let code = if report.feasible { EXIT_OK } else { EXIT_INFEASIBLE };
+    let lost = if report.feasible {
+        "the report (verdict: feasible)"
+    } else {
+        "the report (verdict: infeasible)"
+    };
+    if args.json {
+        let doc = Document {
+            schema_version: 1,
+            mode: "joint",
+            robot: chain.model.name.clone(),
+            robot_file: args.robot.display().to_string(),
+            library: args.library.display().to_string(),
+            selection: &sel,
+            goal: &goal,
+            verdict_line: verdict_line(&report),
+            exit_code: code,
+            report: &report,
+        };
+        let text = serde_json::to_string_pretty(&doc)
+            .map_err(|e| CliError::internal(format!("the JSON report could not be written: {e}")))?;
+        print_out(&format!("{text}\n"), lost)?;
+    } else {
+        print_out(&render(&chain.model.name, &args.library, &sel, &report), lost)?;
+    }
+    Ok(code)
+}
