@@ -145,3 +145,83 @@ fn an_infeasible_motion_exits_3_and_bad_input_exits_2_with_one_line() {
         assert!(err.contains(needle), "{extra:?}: {err}");
     }
 }
+
+#[test]
+fn a_goal_pose_is_turned_into_a_joint_goal_by_ik_and_an_unreachable_one_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let lib = library(dir.path());
+    let lib = lib.to_str().unwrap();
+    let chain = panda();
+    let mut data = robot::chain::Data::<f64>::new(&chain.model);
+    let q: Vec<f64> = reach_end()
+        .iter()
+        .zip([0.05, 0.03, 0.0, -0.04, 0.02, 0.05, 0.0])
+        .map(|(a, b)| a + b)
+        .collect();
+    robot::chain::forward_kinematics(&chain.model, &mut data, &q);
+    let p = data.tip_pose;
+    let m = nalgebra::Matrix3::from_fn(|r, c| p.rotation[r][c]);
+    let (roll, pitch, yaw) = nalgebra::Rotation3::from_matrix_unchecked(m).euler_angles();
+    let pose = format!(
+        "{},{},{},{roll},{pitch},{yaw}",
+        p.translation[0], p.translation[1], p.translation[2]
+    );
+    // the tip twist of the stored end velocity there
+    robot::chain::jacobian(&chain.model, &mut data, &q);
+    let tw: Vec<f64> = (0..6)
+        .map(|r| (0..7).map(|j| data.j[j][r] * reach_end_velocity()[j]).sum())
+        .collect();
+    let twist = tw.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(",");
+    let (code, out, err) = deform(&[
+        "--library",
+        lib,
+        "--robot",
+        "robots/panda.toml",
+        "--goal-pose",
+        &pose,
+        "--goal-twist",
+        &twist,
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    // a verdict either way (the minimum-norm joint velocity is not the stored one)
+    assert!(code == 0 || code == 3, "{err}");
+    assert!(v["verdict_line"].as_str().unwrap().starts_with("verdict: "));
+    assert_eq!(v["selection"]["selected_by"], "nearest end tip pose");
+    let qg: Vec<f64> = v["goal"]["end"]["q"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    robot::chain::forward_kinematics(&chain.model, &mut data, &qg);
+    for k in 0..3 {
+        assert!((data.tip_pose.translation[k] - p.translation[k]).abs() < 1e-8);
+    }
+    // the joint velocity moves the tip at the twist
+    let qdg: Vec<f64> = v["goal"]["end"]["qd"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    robot::chain::jacobian(&chain.model, &mut data, &qg);
+    for (r, want) in tw.iter().enumerate() {
+        let v: f64 = (0..7).map(|j| data.j[j][r] * qdg[j]).sum();
+        assert!((v - want).abs() < 1e-8, "twist component {r}: {v} vs {want}");
+    }
+    let (code, out, err) = deform(&[
+        "--library",
+        lib,
+        "--robot",
+        "robots/panda.toml",
+        "--goal-pose",
+        "3,0,0.5,0,0,0",
+    ]);
+    assert_eq!(code, 2, "{out}");
+    assert_eq!(err.lines().count(), 1);
+    assert!(
+        err.contains("--goal-pose") && err.contains("IK did not reach"),
+        "{err}"
+    );
+}

@@ -7,7 +7,10 @@
 //! state is nearest to the goal's, and when --start-q is given whose start is nearest too,
 //! by d^2 = sum_i (q_i - q*_i)^2 + (VELOCITY_WEIGHT (qdot_i - qdot*_i))^2 (rad^2; a velocity
 //! difference of 1 rad/s weighs as VELOCITY_WEIGHT rad), the entry's velocities time-scaled
-//! to --time. Ties go to the earlier entry.
+//! to --time. Ties go to the earlier entry. With --goal-pose the end is compared in the tip's
+//! pose instead: d^2 = |p - p*|^2 + (POSE_WEIGHT |log(R* R^T)|)^2 (m^2) between the tip
+//! pose at the entry's end and the goal, and the goal joint state is the IK solution seeded
+//! at the chosen entry's end (with the minimum-norm joint velocity of --goal-twist).
 
 use crate::common::{CliError, EXIT_INFEASIBLE, EXIT_OK, print_out, shown};
 use clap::Parser;
@@ -22,11 +25,16 @@ use std::path::{Path, PathBuf};
 /// distance a joint covers in 0.1 s at that velocity difference.
 pub const VELOCITY_WEIGHT: f64 = 0.1;
 
+/// The weight (m/rad) of an orientation difference in the pose metric (module docs).
+pub const POSE_WEIGHT: f64 = 0.1;
+
 /// What `--help` prints after the flags in the joint mode.
 pub const AFTER_HELP: &str = "\
 Example (a Panda library, a goal joint state q1..q7 then qdot1..qdot7):
   deform --library trajectories/panda.lib --robot robots/panda.toml \\
          --goal-q 1.0,-0.35,0,-2.2,0,1.9,0.785,1.2,0.6,0,0.6,0,0,0 --time 0.8 --d-bar 1.2
+  deform --library trajectories/panda.lib --robot robots/panda.toml \\
+         --goal-pose 0.2454,0.3822,0.5291,3.1416,-0.05,1.0 --goal-twist=-0.353,0.459,0.019,0,0,1.2
 
 Output: a header (robot, library, chosen entry and its distance, grid, tracking bounds), one
 row per joint with its binding interval, torque bound, limit and margin; the last line is the
@@ -53,6 +61,25 @@ pub struct JointDeformArgs {
     /// New end state q1,...,qn,qdot1,...,qdotn (rad, rad/s) [default: the entry's end].
     #[arg(long, value_name = "Q..,QDOT..", allow_hyphen_values = true)]
     pub goal_q: Option<String>,
+    /// New end tip pose x,y,z,roll,pitch,yaw (m, rad; URDF's R = Rz(yaw) Ry(pitch) Rx(roll))
+    /// of the robot file's tip frame, turned into a joint state by damped least-squares IK
+    /// seeded at the chosen entry's end.
+    #[arg(
+        long,
+        value_name = "X,Y,Z,R,P,Y",
+        allow_hyphen_values = true,
+        conflicts_with = "goal_q"
+    )]
+    pub goal_pose: Option<String>,
+    /// End tip twist vx,vy,vz,wx,wy,wz (m/s, rad/s, base frame) with --goal-pose, turned
+    /// into the minimum-norm joint velocity [default: at rest].
+    #[arg(
+        long,
+        value_name = "VX,VY,VZ,WX,WY,WZ",
+        allow_hyphen_values = true,
+        requires = "goal_pose"
+    )]
+    pub goal_twist: Option<String>,
     /// New start state q1,...,qn,qdot1,...,qdotn [default: the entry's start].
     #[arg(long, value_name = "Q..,QDOT..", allow_hyphen_values = true)]
     pub start_q: Option<String>,
@@ -106,6 +133,37 @@ fn number(flag: &str, text: &str) -> Result<f64, CliError> {
     }
 }
 
+/// Parses six comma-separated finite numbers.
+fn six(flag: &str, text: &str) -> Result<[f64; 6], CliError> {
+    let parts: Vec<&str> = text.split(',').collect();
+    if parts.len() != 6 {
+        return Err(CliError::input(format!(
+            "{flag} takes 6 comma-separated numbers, got {} in `{}`",
+            parts.len(),
+            shown(text)
+        )));
+    }
+    let mut out = [0.0; 6];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        *o = number(flag, p)?;
+    }
+    Ok(out)
+}
+
+/// The pose distance of the module docs between the tip at `q` and `target`.
+fn pose_distance(
+    model: &robot::chain::Model,
+    data: &mut robot::chain::Data<f64>,
+    q: &[f64],
+    target: &robot::chain::Pose<f64>,
+) -> f64 {
+    robot::chain::forward_kinematics(model, data, q);
+    let e = robot::chain::pose_error(target, &data.tip_pose);
+    let p2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
+    let o2 = e[3] * e[3] + e[4] * e[4] + e[5] * e[5];
+    (p2 + POSE_WEIGHT * POSE_WEIGHT * o2).sqrt()
+}
+
 /// Parses a joint state of `n` positions then `n` velocities.
 fn joint_state(flag: &str, text: &str, n: usize) -> Result<JointState, CliError> {
     let parts: Vec<&str> = text.split(',').collect();
@@ -150,6 +208,7 @@ fn select(
     n: usize,
     wanted: Option<&str>,
     goal: &JointGoal,
+    pose: Option<(&robot::Chain, &robot::chain::Pose<f64>)>,
 ) -> Result<Selection, CliError> {
     if let Some(w) = wanted {
         let idx = match w.parse::<usize>() {
@@ -171,6 +230,7 @@ fn select(
         });
     }
     let mut best: Option<(f64, usize)> = None;
+    let mut data = pose.map(|(c, _)| robot::chain::Data::<f64>::new(&c.model));
     for (i, e) in lib.entries.iter().enumerate() {
         if !e.is_usable(n) {
             continue;
@@ -189,6 +249,9 @@ fn select(
         if let Some(g) = &goal.start {
             d2 += distance2(&at(0), r, g);
         }
+        if let (Some((c, target)), Some(data)) = (pose, data.as_mut()) {
+            d2 += pose_distance(&c.model, data, traj.q_at(last), target).powi(2);
+        }
         if best.is_none_or(|(b, _)| d2 < b) {
             best = Some((d2, i));
         }
@@ -198,11 +261,13 @@ fn select(
             "the library has no solved entry of {n} joints to deform; re-bake it with ocp-bake"
         )));
     };
-    let any_goal = goal.end.is_some() || goal.start.is_some();
+    let any_goal = goal.end.is_some() || goal.start.is_some() || pose.is_some();
     Ok(Selection {
         entry: lib.entries[index].name.clone(),
         index,
-        selected_by: if any_goal {
+        selected_by: if pose.is_some() {
+            "nearest end tip pose"
+        } else if any_goal {
             "nearest end state"
         } else {
             "first solved entry"
@@ -349,6 +414,45 @@ fn render(robot: &str, lib: &Path, sel: &Selection, r: &JointReport) -> String {
     s
 }
 
+/// The joint state of a tip pose and twist: IK seeded at `entry`'s end, then the
+/// minimum-norm joint velocity; refused (exit 2) when IK does not reach the pose within the
+/// limits, at a singularity, or when the joint velocity exceeds a limit.
+fn pose_goal(
+    chain: &robot::Chain,
+    entry: &library::JointEntry,
+    target: &robot::chain::Pose<f64>,
+    twist: Option<&[f64; 6]>,
+) -> Result<JointState, CliError> {
+    let model = &chain.model;
+    let traj = entry.trajectory.as_ref().ok_or_else(|| {
+        CliError::input(format!(
+            "entry `{}` has no trajectory to seed IK from; pick a solved entry",
+            shown(&entry.name)
+        ))
+    })?;
+    let seed = traj.q_at(traj.nodes() - 1);
+    let mut data = robot::chain::Data::<f64>::new(model);
+    let settings = robot::chain::IkSettings::default();
+    let q = robot::chain::inverse_kinematics(model, &mut data, target, seed, &settings)
+        .map_err(|e| CliError::input(format!("--goal-pose: {e}")))?;
+    let qd = match twist {
+        Some(t) => robot::chain::joint_velocity(model, &mut data, &q, t, &settings)
+            .map_err(|e| CliError::input(format!("--goal-twist: {e}")))?,
+        None => vec![0.0; q.len()],
+    };
+    for (i, jt) in model.joints.iter().enumerate() {
+        if !(qd[i].abs() <= jt.v_max) {
+            return Err(CliError::input(format!(
+                "--goal-twist: it needs {:.4} rad/s on `{}`, beyond its velocity limit {}; give a slower twist",
+                qd[i],
+                shown(&jt.name),
+                jt.v_max
+            )));
+        }
+    }
+    Ok(JointState { q, qd })
+}
+
 /// Runs `deform` on a joint-space library and returns its exit code.
 pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
     let robot_shown = shown(&args.robot.display().to_string());
@@ -412,8 +516,28 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
             )));
         }
     };
-    let sel = select(&lib, n, args.entry.as_deref(), &goal)?;
+    let target = args
+        .goal_pose
+        .as_deref()
+        .map(|t| six("--goal-pose", t))
+        .transpose()?
+        .map(|p| robot::chain::pose_from_xyz_rpy([p[0], p[1], p[2]], [p[3], p[4], p[5]]));
+    let twist = args
+        .goal_twist
+        .as_deref()
+        .map(|t| six("--goal-twist", t))
+        .transpose()?;
+    let sel = select(
+        &lib,
+        n,
+        args.entry.as_deref(),
+        &goal,
+        target.as_ref().map(|t| (&chain, t)),
+    )?;
     let entry = &lib.entries[sel.index];
+    if let Some(target) = &target {
+        goal.end = Some(pose_goal(&chain, entry, target, twist.as_ref())?);
+    }
     let stored =
         JointStored::from_entry(entry, &chain).map_err(|e| super::query::deform_error(e, &entry.name))?;
     let settings = JointSettings::default()
