@@ -1,0 +1,227 @@
+//! `deform` on a joint-space library (issue 12 §3): the Panda, a library written here from a
+//! quintic stand-in for `panda-reach`, text and JSON, the exit codes, and the refusals.
+
+#[path = "../../deform/tests/joint_fixture/mod.rs"]
+mod joint_fixture;
+use joint_fixture::*;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn library(dir: &std::path::Path) -> PathBuf {
+    let chain = panda();
+    let mut far = quintic_entry(
+        &chain,
+        &reach_start(),
+        &[0.0, -0.5, 0.0, -2.0, 0.0, 1.5, 0.785],
+        &[0.0; 7],
+        0.8,
+        40,
+    );
+    far.name = "far".into();
+    let mut near = panda_reach(&chain);
+    near.name = "reach".into();
+    let lib = library::JointLibrary {
+        robot_name: chain.model.name.clone(),
+        robot_fingerprint: chain.fingerprint(),
+        joint_names: chain.joint_names(),
+        entries: vec![far, near],
+    };
+    let path = dir.join("panda.lib");
+    library::format::joint::write(&path, &lib).unwrap();
+    path
+}
+
+fn deform(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_deform"))
+        .current_dir(root())
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+const GOAL: &str = "1.1,-0.3,0,-2.25,0,2.0,0.785,1.2,0.6,0,0.6,0,0,0";
+
+#[test]
+fn a_panda_query_prints_one_row_per_joint_and_the_verdict() {
+    let dir = tempfile::tempdir().unwrap();
+    let lib = library(dir.path());
+    let lib = lib.to_str().unwrap();
+    let (code, out, err) = deform(&[
+        "--library",
+        lib,
+        "--robot",
+        "robots/panda.toml",
+        "--goal-q",
+        GOAL,
+        "--d-bar",
+        "1.2",
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert!(out.contains("entry: reach (#1, nearest end state"), "{out}");
+    for j in 1..=7 {
+        assert!(out.contains(&format!("panda_joint{j} ")), "{out}");
+    }
+    assert!(
+        out.trim_end()
+            .lines()
+            .last()
+            .unwrap()
+            .starts_with("verdict: FEASIBLE"),
+        "{out}"
+    );
+    // JSON: the report with joint names, per-interval enclosures
+    let (code, out, _) = deform(&[
+        "--library",
+        lib,
+        "--robot",
+        "robots/panda.toml",
+        "--goal-q",
+        GOAL,
+        "--json",
+    ]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["mode"], "joint");
+    assert_eq!(v["report"]["joint_names"][6], "panda_joint7");
+    assert_eq!(v["report"]["verdict"], "Feasible");
+    let iv = &v["report"]["intervals"][0];
+    assert_eq!(iv["torque_hi"].as_array().unwrap().len(), 7);
+    assert_eq!(v["selection"]["entry"], "reach");
+    // --entry by index
+    let (code, out, _) = deform(&["--library", lib, "--robot", "robots/panda.toml", "--entry", "0"]);
+    assert_eq!(code, 0, "{out}");
+    assert!(out.contains("entry: far (#0, --entry)"), "{out}");
+}
+
+#[test]
+fn an_infeasible_motion_exits_3_and_bad_input_exits_2_with_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let lib = library(dir.path());
+    let lib = lib.to_str().unwrap();
+    let (code, out, _) = deform(&[
+        "--library",
+        lib,
+        "--robot",
+        "robots/panda.toml",
+        "--entry",
+        "reach",
+        "--time",
+        "0.35",
+    ]);
+    assert_eq!(code, 3, "{out}");
+    assert!(out.contains("INFEASIBLE in fact"), "{out}");
+    let refused = [
+        (vec!["--robot", "configs/planar3.toml"], "not a planar3 file"),
+        (vec!["--robot", "robots/ur5.toml"], "--library"),
+        (
+            vec!["--robot", "robots/panda.toml", "--goal-q", "1,2,3"],
+            "takes 14 comma-separated numbers",
+        ),
+        (
+            vec![
+                "--robot",
+                "robots/panda.toml",
+                "--goal-q",
+                "1.1,-0.3,0,0.5,0,2.0,0.785,0,0,0,0,0,0,0",
+            ],
+            "outside its limits",
+        ),
+        (vec!["--robot", "robots/panda.toml", "--time", "-1"], "--time"),
+        (vec!["--robot", "robots/panda.toml", "--entry", "nope"], "--entry"),
+        (vec!["--robot", "robots/panda.toml", "--d-bar", "nan"], "--d-bar"),
+    ];
+    for (extra, needle) in refused {
+        let mut args = vec!["--library", lib];
+        args.extend(extra.iter());
+        let (code, out, err) = deform(&args);
+        assert_eq!(code, 2, "{extra:?}: {err}");
+        assert!(out.is_empty(), "{extra:?}: wrote {out}");
+        assert_eq!(err.lines().count(), 1, "{extra:?}: {err}");
+        assert!(err.contains(needle), "{extra:?}: {err}");
+    }
+}
+
+#[test]
+fn a_goal_pose_is_turned_into_a_joint_goal_by_ik_and_an_unreachable_one_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let lib = library(dir.path());
+    let lib = lib.to_str().unwrap();
+    let chain = panda();
+    let mut data = robot::chain::Data::<f64>::new(&chain.model);
+    let q: Vec<f64> = reach_end()
+        .iter()
+        .zip([0.05, 0.03, 0.0, -0.04, 0.02, 0.05, 0.0])
+        .map(|(a, b)| a + b)
+        .collect();
+    robot::chain::forward_kinematics(&chain.model, &mut data, &q);
+    let p = data.tip_pose;
+    let m = nalgebra::Matrix3::from_fn(|r, c| p.rotation[r][c]);
+    let (roll, pitch, yaw) = nalgebra::Rotation3::from_matrix_unchecked(m).euler_angles();
+    let pose = format!(
+        "{},{},{},{roll},{pitch},{yaw}",
+        p.translation[0], p.translation[1], p.translation[2]
+    );
+    // the tip twist of the stored end velocity there
+    robot::chain::jacobian(&chain.model, &mut data, &q);
+    let tw: Vec<f64> = (0..6)
+        .map(|r| (0..7).map(|j| data.j[j][r] * reach_end_velocity()[j]).sum())
+        .collect();
+    let twist = tw.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(",");
+    let (code, out, err) = deform(&[
+        "--library",
+        lib,
+        "--robot",
+        "robots/panda.toml",
+        "--goal-pose",
+        &pose,
+        "--goal-twist",
+        &twist,
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    // a verdict either way (the minimum-norm joint velocity is not the stored one)
+    assert!(code == 0 || code == 3, "{err}");
+    assert!(v["verdict_line"].as_str().unwrap().starts_with("verdict: "));
+    assert_eq!(v["selection"]["selected_by"], "nearest end tip pose");
+    let qg: Vec<f64> = v["goal"]["end"]["q"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    robot::chain::forward_kinematics(&chain.model, &mut data, &qg);
+    for k in 0..3 {
+        assert!((data.tip_pose.translation[k] - p.translation[k]).abs() < 1e-8);
+    }
+    // the joint velocity moves the tip at the twist
+    let qdg: Vec<f64> = v["goal"]["end"]["qd"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    robot::chain::jacobian(&chain.model, &mut data, &qg);
+    for (r, want) in tw.iter().enumerate() {
+        let v: f64 = (0..7).map(|j| data.j[j][r] * qdg[j]).sum();
+        assert!((v - want).abs() < 1e-8, "twist component {r}: {v} vs {want}");
+    }
+    let (code, out, err) = deform(&[
+        "--library",
+        lib,
+        "--robot",
+        "robots/panda.toml",
+        "--goal-pose",
+        "3,0,0.5,0,0,0",
+    ]);
+    assert_eq!(code, 2, "{out}");
+    assert_eq!(err.lines().count(), 1);
+    assert!(
+        err.contains("--goal-pose") && err.contains("IK did not reach"),
+        "{err}"
+    );
+}
