@@ -71,7 +71,7 @@ pub trait Disturbance {
 }
 
 /// +1 for x >= 0, -1 otherwise: a bang-bang never idles at zero, so |tau_d,i| = d_bar.
-fn sgn(x: f64) -> f64 {
+pub(crate) fn sgn(x: f64) -> f64 {
     if x >= 0.0 { 1.0 } else { -1.0 }
 }
 
@@ -241,7 +241,7 @@ impl At {
     }
 
     /// Short label for model names.
-    fn label(self) -> String {
+    pub(crate) fn label(self) -> String {
         match self {
             At::Seconds(t) => format!("{t:.3}s"),
             At::Fraction(f) => format!("{f:.2}T"),

@@ -34,6 +34,18 @@ pub enum SimError {
     },
     /// A gain is not positive and finite.
     InvalidGains(Gains),
+    /// The n-joint simulator's plant, reference and gains disagree on the number of joints,
+    /// or a gain is not positive and finite.
+    JointCount {
+        /// Joints of the plant.
+        plant: usize,
+        /// Joints of the reference.
+        reference: usize,
+        /// Number of kp gains.
+        kp: usize,
+        /// Number of kv gains.
+        kv: usize,
+    },
     /// The reference or the tracking error became NaN or infinite.
     NonFinite {
         /// Time at which it was seen (s).
@@ -69,6 +81,15 @@ impl fmt::Display for SimError {
                 f,
                 "gains must be positive and finite, got kp {:?}, kv {:?}",
                 g.kp, g.kv
+            ),
+            SimError::JointCount {
+                plant,
+                reference,
+                kp,
+                kv,
+            } => write!(
+                f,
+                "the plant has {plant} joints, the reference {reference}, the gains {kp} kp and {kv} kv (all must match, gains positive and finite)"
             ),
             SimError::NonFinite { t, what } => write!(f, "{what} is not finite at t = {t:.6} s"),
             SimError::DisturbanceOutOfBound {
