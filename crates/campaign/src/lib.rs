@@ -33,6 +33,8 @@
 // `!(a <= b)` is deliberate: NaN counts as a violation.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod joint;
+
 use deform::{
     Checker, DeformError, Deformed, Goal, JointSampler, Report, Settings, StoredTrajectory,
     WorkspaceConstants,

@@ -445,3 +445,48 @@ pub fn joint_interval_maxima(
 
 /// The step ceiling of planar3's simulator, re-exported for the bit-identity tests.
 pub const PLANAR3_MAX_STEP: f64 = MAX_STEP;
+
+/// Per grid interval and joint, the signed extremes (min, max) of the simulated commanded
+/// torque, sampled where [`joint_interval_maxima`] samples (the record's points in [t0, t1),
+/// the last interval closed, and both ends as one-sided limits from inside): what a signed
+/// enclosure [torque_lo, torque_hi] is compared with. NaN poisons both.
+pub fn joint_interval_extremes(
+    plant: &mut dyn Plant,
+    gains: &TrackingGains,
+    reference: &dyn JointReference,
+    rec: &JointRecord,
+    knots: &[f64],
+) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let n_j = rec.dof;
+    let n_int = knots.len().saturating_sub(1);
+    let mut lo = vec![vec![f64::INFINITY; n_j]; n_int];
+    let mut hi = vec![vec![f64::NEG_INFINITY; n_j]; n_int];
+    let mut tau = vec![0.0; n_j];
+    let fold = |l: &mut [f64], h: &mut [f64], v: &[f64]| {
+        for i in 0..n_j {
+            if v[i].is_nan() || l[i].is_nan() {
+                (l[i], h[i]) = (f64::NAN, f64::NAN);
+            } else {
+                (l[i], h[i]) = (l[i].min(v[i]), h[i].max(v[i]));
+            }
+        }
+    };
+    for n in 0..n_int {
+        let (a, b) = (knots[n], knots[n + 1]);
+        let lo_k = rec.t.partition_point(|&s| s < a);
+        let hi_k = if n + 1 == n_int {
+            rec.t.partition_point(|&s| s <= b)
+        } else {
+            rec.t.partition_point(|&s| s < b)
+        };
+        for k in lo_k..hi_k.max(lo_k) {
+            fold(&mut lo[n], &mut hi[n], rec.at(&rec.tau, k));
+        }
+        let inset = 1e-6 * (b - a);
+        for t in [a + inset, b - inset] {
+            joint_torque_between_steps(plant, gains, reference, rec, t, &mut tau);
+            fold(&mut lo[n], &mut hi[n], &tau);
+        }
+    }
+    (lo, hi)
+}
