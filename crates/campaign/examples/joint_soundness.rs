@@ -67,7 +67,8 @@ fn main() -> ExitCode {
     let default = PathBuf::from(format!("trajectories/{}.lib", chain.model.name));
     let path = args.library.clone().unwrap_or(default.clone());
     let (entries, label) = if rooted(&path).exists() {
-        match library::format::joint::read_for_robot(&rooted(&path), &chain.fingerprint(), &chain.model.name) {
+        match library::format::joint::read_for_robot(&rooted(&path), &chain.fingerprint(), &chain.model.name)
+        {
             Ok(l) => (l.entries, format!("`{}`", path.display())),
             Err(e) => {
                 eprintln!("error: {e}");
@@ -108,7 +109,9 @@ fn main() -> ExitCode {
         ..Default::default()
     };
     if args.jobs > 0
-        && let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(args.jobs).build_global()
+        && let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(args.jobs)
+            .build_global()
     {
         eprintln!("error: thread pool: {e}");
         return ExitCode::from(2);
@@ -142,5 +145,9 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     }
-    if r.bad() > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS }
+    if r.bad() > 0 {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    }
 }

@@ -142,7 +142,8 @@ fn run_one(
 ) -> Result<Run, String> {
     let mut plant = ChainPlant::new(&chain.model);
     let mut m = model.model.clone();
-    let rec = simulate_joint(&mut plant, reference, &chain.gains, &mut m, dt).map_err(|e| format!("{}: {e}", model.name))?;
+    let rec = simulate_joint(&mut plant, reference, &chain.gains, &mut m, dt)
+        .map_err(|e| format!("{}: {e}", model.name))?;
     let (max, slack) = joint_interval_maxima(&mut plant, &chain.gains, reference, &rec, knots, pieces);
     let (lo, hi) = joint_interval_extremes(&mut plant, &chain.gains, reference, &rec, knots);
     let n = rec.dof;
@@ -284,7 +285,14 @@ pub fn violations(report: &JointReport, c: &JointComparison) -> Vec<JointViolati
         }
     }
     let tr = &report.tracking;
-    for i in 0..tr.e_max.len() {
+    // Without a closed fixed point the report has no tracking bound to compare: the checker
+    // then leaves every torque enclosure infinite (whatever the verdict names first).
+    let bounded = !matches!(report.verdict, deform::JointVerdict::TrackingUnbounded)
+        && report
+            .intervals
+            .iter()
+            .any(|iv| iv.torque_hi.iter().chain(&iv.torque_lo).any(|v| v.is_finite()));
+    for i in 0..if bounded { tr.e_max.len() } else { 0 } {
         for (bound, sim, b) in [
             (Bound::Error, c.e[i], tr.e_max[i]),
             (Bound::ErrorRate, c.edot[i], tr.edot_max[i]),
@@ -344,7 +352,13 @@ fn none() -> JointNamedDisturbance {
 /// `sign(tau)`, `-sign(tau)`, two seeded random bang-bangs (10 and 50 ms dwell), the
 /// torque-targeted worst case per joint at its nominal peak, and one aimed at each
 /// `(joint, interval)` of `targets` (the torque bound's weak spots).
-pub fn reduced_set(d_bar: f64, dof: usize, seed: u64, knots: &[f64], targets: &[(usize, usize)]) -> Vec<JointNamedDisturbance> {
+pub fn reduced_set(
+    d_bar: f64,
+    dof: usize,
+    seed: u64,
+    knots: &[f64],
+    targets: &[(usize, usize)],
+) -> Vec<JointNamedDisturbance> {
     let mut set = Vec::new();
     for (polarity, name) in [(1.0, "sign(tau)"), (-1.0, "-sign(tau)")] {
         set.push(JointNamedDisturbance {
@@ -359,7 +373,11 @@ pub fn reduced_set(d_bar: f64, dof: usize, seed: u64, knots: &[f64], targets: &[
     for (k, dwell) in [0.01, 0.05].into_iter().enumerate() {
         set.push(JointNamedDisturbance {
             name: format!("random(dwell={:.0}ms)", dwell * 1e3),
-            model: JointDisturbanceModel::Random(JointRandomBangBang::new(d_bar, dwell, seed.wrapping_add(k as u64))),
+            model: JointDisturbanceModel::Random(JointRandomBangBang::new(
+                d_bar,
+                dwell,
+                seed.wrapping_add(k as u64),
+            )),
         });
     }
     let worst = |joint: usize, at: At, label: String| JointNamedDisturbance {
@@ -378,7 +396,11 @@ pub fn reduced_set(d_bar: f64, dof: usize, seed: u64, knots: &[f64], targets: &[
     }
     for &(j, n) in targets {
         let (a, b) = (knots[n], knots[n + 1]);
-        set.push(worst(j, At::NominalPeak { from: a, to: b }, format!("peak[{a:.4},{b:.4}](#{n})")));
+        set.push(worst(
+            j,
+            At::NominalPeak { from: a, to: b },
+            format!("peak[{a:.4},{b:.4}](#{n})"),
+        ));
     }
     set
 }
@@ -395,7 +417,8 @@ pub fn aim_targets(report: &JointReport, nominal: &JointComparison, per_joint: u
         if let Some(k) = (0..ivs.len()).max_by(|&a, &b| mag(a).total_cmp(&mag(b))) {
             out.push((j, k));
         }
-        let gap = |k: usize| (ivs[k].torque_hi[j] - nominal.hi[k][j]).min(nominal.lo[k][j] - ivs[k].torque_lo[j]);
+        let gap =
+            |k: usize| (ivs[k].torque_hi[j] - nominal.hi[k][j]).min(nominal.lo[k][j] - ivs[k].torque_lo[j]);
         let mut by_gap: Vec<usize> = (0..ivs.len()).collect();
         by_gap.sort_by(|&a, &b| gap(a).total_cmp(&gap(b)));
         for &k in by_gap.iter().take(per_joint) {
@@ -635,7 +658,12 @@ fn sym(rng: &mut ChaCha8Rng, a: f64) -> f64 {
 
 /// Draws one goal around `stored`, or None when it leaves a limit (position with a 1 %
 /// range margin, velocity) or does not retarget.
-fn draw_goal(rng: &mut ChaCha8Rng, stored: &JointStored, chain: &Chain, p: &JointPerturbation) -> Option<(Option<JointState>, JointState, Option<f64>)> {
+fn draw_goal(
+    rng: &mut ChaCha8Rng,
+    stored: &JointStored,
+    chain: &Chain,
+    p: &JointPerturbation,
+) -> Option<(Option<JointState>, JointState, Option<f64>)> {
     let tf = stored.tf();
     let t_h = if rng.random_bool(p.time_probability) {
         Some(tf * rng.random_range(p.time_factor.0..=p.time_factor.1))
@@ -670,7 +698,13 @@ fn draw_goal(rng: &mut ChaCha8Rng, stored: &JointStored, chain: &Chain, p: &Join
 /// for a campaign before a baked library exists: per end state of `ends` and motion time of
 /// `tfs`, the quintic per joint from `start` at rest to (q1, qd1) with zero end acceleration,
 /// sampled at `intervals` + 1 uniform nodes with tau = ID(q, qdot, qddot) there.
-pub fn hand_made_entries(chain: &Chain, start: &[f64], ends: &[JointState], tfs: &[f64], intervals: usize) -> Vec<JointEntry> {
+pub fn hand_made_entries(
+    chain: &Chain,
+    start: &[f64],
+    ends: &[JointState],
+    tfs: &[f64],
+    intervals: usize,
+) -> Vec<JointEntry> {
     let n = chain.dof();
     let mut data = robot::chain::Data::<f64>::new(&chain.model);
     let z = vec![0.0; n];
@@ -688,7 +722,11 @@ pub fn hand_made_entries(chain: &Chain, start: &[f64], ends: &[JointState], tfs:
             };
             let (mut q, mut qd, mut qdd) = (z.clone(), z.clone(), z.clone());
             for j in 0..=intervals {
-                let t = if j == intervals { tf } else { tf * j as f64 / intervals as f64 };
+                let t = if j == intervals {
+                    tf
+                } else {
+                    tf * j as f64 / intervals as f64
+                };
                 quintic.sample(t, &mut q, &mut qd, &mut qdd);
                 robot::chain::inverse_dynamics(&chain.model, &mut data, &q, &qd, &qdd);
                 traj.t.push(t);
@@ -744,7 +782,9 @@ pub enum JointCampaignError {
     #[error("{0}")]
     BadConfig(String),
     /// Too many goals left a limit or did not retarget.
-    #[error("found {found} retargets in {attempts} draws; widen the limits' margins or shrink the perturbation")]
+    #[error(
+        "found {found} retargets in {attempts} draws; widen the limits' margins or shrink the perturbation"
+    )]
     TooManySkips {
         /// Found.
         found: usize,
@@ -754,7 +794,11 @@ pub enum JointCampaignError {
 }
 
 /// Runs the campaign on `entries` of `chain`.
-pub fn run_joint(chain: &Chain, entries: &[JointEntry], cfg: &JointConfig) -> Result<JointCampaignResult, JointCampaignError> {
+pub fn run_joint(
+    chain: &Chain,
+    entries: &[JointEntry],
+    cfg: &JointConfig,
+) -> Result<JointCampaignResult, JointCampaignError> {
     let started = Instant::now();
     let n = chain.dof();
     if !(cfg.dt > 0.0 && cfg.dt <= sim::joint_space::JOINT_MAX_STEP) {
@@ -765,7 +809,10 @@ pub fn run_joint(chain: &Chain, entries: &[JointEntry], cfg: &JointConfig) -> Re
         )));
     }
     if cfg.d_bars.iter().any(|d| !(d.is_finite() && *d >= 0.0)) {
-        return Err(JointCampaignError::BadConfig(format!("d_bar {:?} must be finite and >= 0", cfg.d_bars)));
+        return Err(JointCampaignError::BadConfig(format!(
+            "d_bar {:?} must be finite and >= 0",
+            cfg.d_bars
+        )));
     }
     let stored: Vec<JointStored> = entries
         .iter()
@@ -794,7 +841,8 @@ pub fn run_joint(chain: &Chain, entries: &[JointEntry], cfg: &JointConfig) -> Re
         }
         let k = rng.random_range(0..stored.len());
         let sim_seed: u64 = rng.random();
-        let Some((start, end, motion_time)) = draw_goal(&mut rng, &stored[k], chain, &cfg.perturbation) else {
+        let Some((start, end, motion_time)) = draw_goal(&mut rng, &stored[k], chain, &cfg.perturbation)
+        else {
             continue;
         };
         let case = JointCase {
@@ -825,11 +873,17 @@ pub fn run_joint(chain: &Chain, entries: &[JointEntry], cfg: &JointConfig) -> Re
         .map(|case| {
             let o: Vec<JointOutcome> = checkers
                 .iter()
-                .map(|(d_bar, checker)| evaluate(chain, &stored[case.entry_index], case, *d_bar, checker, cfg))
+                .map(|(d_bar, checker)| {
+                    evaluate(chain, &stored[case.entry_index], case, *d_bar, checker, cfg)
+                })
                 .collect();
             let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             if cfg.progress && (k % 50 == 0 || k == cases.len()) {
-                eprintln!("{k}/{} retargets ({:.0} s)", cases.len(), started.elapsed().as_secs_f64());
+                eprintln!(
+                    "{k}/{} retargets ({:.0} s)",
+                    cases.len(),
+                    started.elapsed().as_secs_f64()
+                );
             }
             o
         })
@@ -858,7 +912,14 @@ pub fn run_joint(chain: &Chain, entries: &[JointEntry], cfg: &JointConfig) -> Re
     })
 }
 
-fn evaluate(chain: &Chain, stored: &JointStored, case: &JointCase, d_bar: f64, checker: &JointChecker, cfg: &JointConfig) -> JointOutcome {
+fn evaluate(
+    chain: &Chain,
+    stored: &JointStored,
+    case: &JointCase,
+    d_bar: f64,
+    checker: &JointChecker,
+    cfg: &JointConfig,
+) -> JointOutcome {
     let mut out = JointOutcome {
         index: case.index,
         d_bar,
@@ -909,7 +970,12 @@ fn evaluate(chain: &Chain, stored: &JointStored, case: &JointCase, d_bar: f64, c
     out.sim_feasible = c.within_limits(chain);
     out.failures = c.failures.clone();
     // an unbounded tracking error leaves no torque bound to compare (the verdict says so)
-    if !report.intervals.is_empty() && report.intervals.iter().all(|iv| iv.torque_hi.len() == chain.dof()) {
+    if !report.intervals.is_empty()
+        && report
+            .intervals
+            .iter()
+            .all(|iv| iv.torque_hi.len() == chain.dof())
+    {
         out.violations = violations(&report, &c);
     }
     let bj = report.binding.map(|b| b.joint).unwrap_or(0);
@@ -917,7 +983,14 @@ fn evaluate(chain: &Chain, stored: &JointStored, case: &JointCase, d_bar: f64, c
     let bound = report
         .intervals
         .iter()
-        .map(|iv| iv.torque_hi.get(bj).copied().unwrap_or(f64::NAN).abs().max(iv.torque_lo.get(bj).copied().unwrap_or(f64::NAN).abs()))
+        .map(|iv| {
+            iv.torque_hi
+                .get(bj)
+                .copied()
+                .unwrap_or(f64::NAN)
+                .abs()
+                .max(iv.torque_lo.get(bj).copied().unwrap_or(f64::NAN).abs())
+        })
         .fold(0.0f64, f64::max);
     out.ratio = bound / c.peak_torque[bj];
     out
@@ -932,7 +1005,11 @@ fn summarize<'a>(d_bar: f64, outs: impl Iterator<Item = &'a JointOutcome>) -> Jo
             .filter(|v| matches!(v.bound, Bound::TorqueHi | Bound::TorqueLo) && (v.strict || !strict))
             .count()
     };
-    let ratios: Vec<f64> = outs.iter().filter(|o| o.check_error.is_none()).map(|o| o.ratio).collect();
+    let ratios: Vec<f64> = outs
+        .iter()
+        .filter(|o| o.check_error.is_none())
+        .map(|o| o.ratio)
+        .collect();
     let ms: Vec<f64> = outs.iter().map(|o| o.check_seconds * 1e3).collect();
     JointSummary {
         d_bar,
@@ -942,7 +1019,12 @@ fn summarize<'a>(d_bar: f64, outs: impl Iterator<Item = &'a JointOutcome>) -> Jo
         torque_violations_strict: outs.iter().map(|o| torque(o, true)).sum(),
         tracking_violations: outs
             .iter()
-            .map(|o| o.violations.iter().filter(|v| matches!(v.bound, Bound::Error | Bound::ErrorRate)).count())
+            .map(|o| {
+                o.violations
+                    .iter()
+                    .filter(|v| matches!(v.bound, Bound::Error | Bound::ErrorRate))
+                    .count()
+            })
             .sum(),
         failures: count(&|o| !o.failures.is_empty() || o.check_error.is_some()),
         proven: count(&|o| o.feasible),
@@ -965,7 +1047,11 @@ impl JointCampaignResult {
 }
 
 fn num(v: f64) -> String {
-    if v.is_nan() { "n/a".into() } else { format!("{v:.3}") }
+    if v.is_nan() {
+        "n/a".into()
+    } else {
+        format!("{v:.3}")
+    }
 }
 
 /// The campaign as a markdown section (one table row per d_bar).
@@ -1025,21 +1111,22 @@ pub fn joint_markdown(r: &JointCampaignResult, library: &str) -> String {
 /// velocity, at tf 0.7, 0.8 and 0.9 s (27 entries, N = 40). `None` for other arms.
 pub fn reference_entries(chain: &Chain) -> Option<Vec<JointEntry>> {
     use std::f64::consts::PI;
-    let (start, end_q, end_qd, moved): (Vec<f64>, Vec<f64>, Vec<f64>, [usize; 2]) = match chain.model.name.as_str() {
-        "panda" => (
-            vec![0.0, -PI / 4.0, 0.0, -3.0 * PI / 4.0, 0.0, PI / 2.0, PI / 4.0],
-            vec![1.0, -0.35, 0.0, -2.2, 0.0, 1.9, PI / 4.0],
-            vec![1.2, 0.6, 0.0, 0.6, 0.0, 0.0, 0.0],
-            [0, 3],
-        ),
-        "ur5" => (
-            vec![0.0, -PI / 2.0, PI / 2.0, -PI / 2.0, -PI / 2.0, 0.0],
-            vec![1.2, -1.1, 1.1, -1.5, -PI / 2.0, 0.0],
-            vec![1.8, 0.6, -0.6, 0.0, 0.0, 0.0],
-            [0, 1],
-        ),
-        _ => return None,
-    };
+    let (start, end_q, end_qd, moved): (Vec<f64>, Vec<f64>, Vec<f64>, [usize; 2]) =
+        match chain.model.name.as_str() {
+            "panda" => (
+                vec![0.0, -PI / 4.0, 0.0, -3.0 * PI / 4.0, 0.0, PI / 2.0, PI / 4.0],
+                vec![1.0, -0.35, 0.0, -2.2, 0.0, 1.9, PI / 4.0],
+                vec![1.2, 0.6, 0.0, 0.6, 0.0, 0.0, 0.0],
+                [0, 3],
+            ),
+            "ur5" => (
+                vec![0.0, -PI / 2.0, PI / 2.0, -PI / 2.0, -PI / 2.0, 0.0],
+                vec![1.2, -1.1, 1.1, -1.5, -PI / 2.0, 0.0],
+                vec![1.8, 0.6, -0.6, 0.0, 0.0, 0.0],
+                [0, 1],
+            ),
+            _ => return None,
+        };
     if start.len() != chain.dof() {
         return None;
     }
@@ -1049,7 +1136,10 @@ pub fn reference_entries(chain: &Chain) -> Option<Vec<JointEntry>> {
             let mut q = end_q.clone();
             q[moved[0]] += a;
             q[moved[1]] += b;
-            ends.push(JointState { q, qd: end_qd.clone() });
+            ends.push(JointState {
+                q,
+                qd: end_qd.clone(),
+            });
         }
     }
     Some(hand_made_entries(chain, &start, &ends, &[0.7, 0.8, 0.9], 40))

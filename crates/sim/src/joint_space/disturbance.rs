@@ -42,7 +42,8 @@ pub struct JointStepState<'a> {
     pub edot: &'a [f64],
     /// Commanded torque at t (independent of tau_d, so known when tau_d is chosen).
     pub tau: &'a [f64],
-    /// Mass matrix M(q) at t, row-major n x n.
+    /// Mass matrix M(q) at t, row-major n x n (empty unless the model
+    /// [`JointDisturbance::needs_mass`]).
     pub mass: &'a [f64],
 }
 
@@ -53,6 +54,11 @@ pub trait JointDisturbance {
     fn bound(&self) -> f64;
     /// Prepares a run (sizes per-joint state, reseeds, precomputes schedules).
     fn reset(&mut self, _setup: &mut JointSimSetup<'_>) {}
+    /// Whether [`JointDisturbance::torque`] reads `state.mass` (when not, the simulator skips
+    /// the CRBA at every step; its slice is then empty).
+    fn needs_mass(&self) -> bool {
+        true
+    }
     /// Writes the torque held over [state.t, state.t + state.dt) into `out` (n values);
     /// `plant` is the simulated robot, for models that need M^-1.
     fn torque(&mut self, state: &JointStepState<'_>, plant: &mut dyn Plant, out: &mut [f64]);
@@ -110,6 +116,9 @@ impl JointDisturbance for JointRandomBangBang {
             self.next_switch[i] = self.dwell();
         }
     }
+    fn needs_mass(&self) -> bool {
+        false
+    }
     fn torque(&mut self, state: &JointStepState<'_>, _plant: &mut dyn Plant, out: &mut [f64]) {
         for i in 0..self.sign.len() {
             while state.t >= self.next_switch[i] {
@@ -125,6 +134,9 @@ impl JointDisturbance for JointRandomBangBang {
 impl JointDisturbance for SignFeedback {
     fn bound(&self) -> f64 {
         self.d_bar
+    }
+    fn needs_mass(&self) -> bool {
+        false
     }
     fn torque(&mut self, state: &JointStepState<'_>, _plant: &mut dyn Plant, out: &mut [f64]) {
         let s = match self.signal {
@@ -285,6 +297,11 @@ impl JointDisturbance for JointWorstCase {
         }
     }
 
+    fn needs_mass(&self) -> bool {
+        // the torque target precomputed M^-1 at T in reset
+        self.target != Target::Torque
+    }
+
     fn torque(&mut self, state: &JointStepState<'_>, plant: &mut dyn Plant, out: &mut [f64]) {
         let n = out.len();
         let lag = self.t_star - (state.t + 0.5 * state.dt);
@@ -341,6 +358,15 @@ impl JointDisturbance for JointDisturbanceModel {
             Self::None | Self::Constant(_) | Self::Feedback(_) => {}
             Self::Random(d) => d.reset(setup),
             Self::WorstCase(d) => d.reset(setup),
+        }
+    }
+
+    fn needs_mass(&self) -> bool {
+        match self {
+            Self::None | Self::Constant(_) => false,
+            Self::Random(d) => d.needs_mass(),
+            Self::Feedback(d) => JointDisturbance::needs_mass(d),
+            Self::WorstCase(d) => d.needs_mass(),
         }
     }
 

@@ -26,6 +26,6 @@ pub use reference::{Fixed3, JointQuintic, JointReference};
 #[doc(hidden)]
 pub use simulate::simulate_joint_with_max;
 pub use simulate::{
-    JOINT_MAX_STEP, JointRecord, PLANAR3_MAX_STEP, joint_interval_extremes, joint_interval_maxima, joint_torque_between_steps,
-    simulate_joint,
+    JOINT_MAX_STEP, JointRecord, PLANAR3_MAX_STEP, joint_interval_extremes, joint_interval_maxima,
+    joint_torque_between_steps, simulate_joint,
 };

@@ -235,6 +235,7 @@ pub fn simulate_joint_with_max(
         duration,
     });
     let bound = disturbance.bound();
+    let needs_mass = disturbance.needs_mass();
 
     let mut rec = JointRecord::with_capacity(steps + 1, n, h);
     let z = || vec![0.0f64; n];
@@ -253,7 +254,9 @@ pub fn simulate_joint_with_max(
         }
         s1.command(plant, gains, reference, t, &e, &edot)?;
         if k < steps {
-            plant.mass_matrix(&s1.q, &mut mass);
+            if needs_mass {
+                plant.mass_matrix(&s1.q, &mut mass);
+            }
             let state = JointStepState {
                 t,
                 dt: h,
@@ -262,7 +265,7 @@ pub fn simulate_joint_with_max(
                 e: &e,
                 edot: &edot,
                 tau: &s1.tau,
-                mass: &mass,
+                mass: if needs_mass { &mass } else { &[] },
             };
             disturbance.torque(&state, plant, &mut tau_d);
             for (joint, &value) in tau_d.iter().enumerate() {
