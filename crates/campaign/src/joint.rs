@@ -76,7 +76,8 @@ pub struct JointComparison {
 }
 
 impl JointComparison {
-    fn new(intervals: usize, n: usize) -> Self {
+    /// No simulation yet over `intervals` grid intervals of `n` joints.
+    pub fn new(intervals: usize, n: usize) -> Self {
         Self {
             maxima: sim::IntervalMaxima::with_dof(intervals, n),
             lo: vec![vec![f64::INFINITY; n]; intervals],
@@ -256,33 +257,43 @@ fn over(sim: f64, bound: f64) -> bool {
 /// simulated |e| or |edot| exceeds the tracking bound. NaN counts as outside.
 pub fn violations(report: &JointReport, c: &JointComparison) -> Vec<JointViolation> {
     let mut out = Vec::new();
-    for (n, iv) in report.intervals.iter().enumerate() {
-        for i in 0..iv.torque_hi.len() {
-            let s = c.slack[n][i];
-            let (hi, lo) = (c.hi[n][i], c.lo[n][i]);
-            if !(hi + s <= iv.torque_hi[i]) {
-                out.push(JointViolation {
-                    bound: Bound::TorqueHi,
-                    interval: n,
-                    joint: i,
-                    limit: iv.torque_hi[i],
-                    simulated: hi,
-                    slack: s,
-                    strict: !(hi <= iv.torque_hi[i]),
-                });
-            }
-            if !(lo - s >= iv.torque_lo[i]) {
-                out.push(JointViolation {
-                    bound: Bound::TorqueLo,
-                    interval: n,
-                    joint: i,
-                    limit: iv.torque_lo[i],
-                    simulated: lo,
-                    slack: s,
-                    strict: !(lo >= iv.torque_lo[i]),
-                });
-            }
-        }
+    // Both sides through sim's one comparison (`exceedances`, NaN never passes): the upper
+    // end against max tau + slack, the lower end negated against -(min tau - slack).
+    let neg = |v: &[f64]| -> Vec<f64> { v.iter().map(|x| -x).collect() };
+    let hi_b: Vec<&[f64]> = report
+        .intervals
+        .iter()
+        .map(|iv| iv.torque_hi.as_slice())
+        .collect();
+    let lo_b: Vec<Vec<f64>> = report.intervals.iter().map(|iv| neg(&iv.torque_lo)).collect();
+    let cell = |a: &[f64], b: &[f64], sign: f64| -> Vec<f64> {
+        a.iter().zip(b).map(|(x, s)| sign * x + s).collect()
+    };
+    let hi_s: Vec<Vec<f64>> = c.hi.iter().zip(&c.slack).map(|(h, s)| cell(h, s, 1.0)).collect();
+    let lo_s: Vec<Vec<f64>> = c.lo.iter().zip(&c.slack).map(|(l, s)| cell(l, s, -1.0)).collect();
+    for (n, i) in sim::exceedances(&hi_b, &hi_s) {
+        let (limit, simulated) = (report.intervals[n].torque_hi[i], c.hi[n][i]);
+        out.push(JointViolation {
+            bound: Bound::TorqueHi,
+            interval: n,
+            joint: i,
+            limit,
+            simulated,
+            slack: c.slack[n][i],
+            strict: !(simulated <= limit),
+        });
+    }
+    for (n, i) in sim::exceedances(&lo_b, &lo_s) {
+        let (limit, simulated) = (report.intervals[n].torque_lo[i], c.lo[n][i]);
+        out.push(JointViolation {
+            bound: Bound::TorqueLo,
+            interval: n,
+            joint: i,
+            limit,
+            simulated,
+            slack: c.slack[n][i],
+            strict: !(simulated >= limit),
+        });
     }
     let tr = &report.tracking;
     // Without a closed fixed point the report has no tracking bound to compare: the checker

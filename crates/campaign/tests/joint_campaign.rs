@@ -65,3 +65,42 @@ fn panda_sampled_campaign_has_no_sound_violation() {
 fn ur5_sampled_campaign_has_no_sound_violation() {
     sampled("ur5", 2.8);
 }
+
+/// The comparison itself: a simulated torque above torque_hi or below torque_lo (beyond the
+/// slack, or only with it: `strict` tells), a NaN, and an error above its bound are each
+/// reported; values inside are not.
+#[test]
+fn violations_are_found_on_both_sides_and_for_nan() {
+    use campaign::joint::{Bound, JointComparison, violations};
+    let mut report = deform::JointReport::default();
+    for _ in 0..2 {
+        report.intervals.push(deform::JointIntervalReport {
+            torque_lo: vec![-1.0, -2.0],
+            torque_hi: vec![1.0, 2.0],
+            ..Default::default()
+        });
+    }
+    report.tracking.e_max = vec![0.1, 0.1];
+    report.tracking.edot_max = vec![1.0, 1.0];
+    let mut c = JointComparison::new(2, 2);
+    c.lo = vec![vec![-0.5, -1.0], vec![-1.5, f64::NAN]];
+    c.hi = vec![vec![0.95, 1.0], vec![0.0, f64::NAN]];
+    c.slack = vec![vec![0.1, 0.0], vec![0.0, 0.0]];
+    c.e = vec![0.05, 0.2];
+    c.edot = vec![0.5, 0.5];
+    let v = violations(&report, &c);
+    let cells: Vec<(Bound, usize, usize, bool)> = v
+        .iter()
+        .map(|x| (x.bound, x.interval, x.joint, x.strict))
+        .collect();
+    assert_eq!(
+        cells,
+        vec![
+            (Bound::TorqueHi, 0, 0, false), // 0.95 + 0.1 > 1: only with the slack
+            (Bound::TorqueHi, 1, 1, true),  // NaN
+            (Bound::TorqueLo, 1, 0, true),  // -1.5 < -1
+            (Bound::TorqueLo, 1, 1, true),  // NaN
+            (Bound::Error, 0, 1, true),
+        ]
+    );
+}
