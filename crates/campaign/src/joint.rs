@@ -889,7 +889,7 @@ pub fn run_joint(
                 })
                 .collect();
             let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            if cfg.progress && (k % 50 == 0 || k == cases.len()) {
+            if cfg.progress && (k.is_multiple_of(50) || k == cases.len()) {
                 eprintln!(
                     "{k}/{} retargets ({:.0} s)",
                     cases.len(),
