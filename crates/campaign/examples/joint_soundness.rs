@@ -133,8 +133,15 @@ fn main() -> ExitCode {
     print!("{}", campaign::joint::joint_markdown(&r, &label));
     for (case, o) in &r.violations {
         eprintln!(
-            "BAD retarget #{} (entry {}, d_bar {}): violations {:?}, failures {:?}, check {:?}",
-            case.index, case.entry, o.d_bar, o.violations, o.failures, o.check_error
+            "BAD retarget #{} (entry {}, d_bar {}): feasible {}, sim-feasible {}, violations {:?}, failures {:?}, check {:?}\n  {case:?}\n  {o:?}",
+            case.index,
+            case.entry,
+            o.d_bar,
+            o.feasible,
+            o.sim_feasible,
+            o.violations,
+            o.failures,
+            o.check_error
         );
     }
     if let Some(p) = &args.json_out {

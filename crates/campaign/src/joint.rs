@@ -69,6 +69,10 @@ pub struct JointComparison {
     pub position_excursion: f64,
     /// Largest measured |qdot_i| / v_max_i.
     pub velocity_ratio: f64,
+    /// Largest excursion of the desired q_d = q + e beyond its limits (rad), at the step points.
+    pub desired_position_excursion: f64,
+    /// Largest desired |qdot_d,i| / v_max_i at the step points.
+    pub desired_velocity_ratio: f64,
     /// Simulations run.
     pub simulations: usize,
     /// Models whose simulation failed, with the reason (each is a failure of the campaign).
@@ -88,21 +92,34 @@ impl JointComparison {
             peak_torque: vec![0.0; n],
             position_excursion: 0.0,
             velocity_ratio: 0.0,
+            desired_position_excursion: 0.0,
+            desired_velocity_ratio: 0.0,
             simulations: 0,
             failures: Vec::new(),
         }
     }
 
-    /// The closed loop stays within every torque, position and velocity limit of `chain`.
+    /// What the check claims, in simulation: every commanded |tau_i| <= tau_max under every
+    /// model, and the desired motion within its position and velocity limits. (The measured
+    /// state is the desired one minus the tracking error; the check bounds that error but does
+    /// not hold the measured state to the limits: see [`JointComparison::measured_within_limits`].)
     pub fn within_limits(&self, chain: &Chain) -> bool {
         self.failures.is_empty()
-            && self.position_excursion <= 0.0
-            && self.velocity_ratio <= 1.0
-            && self
-                .peak_torque
-                .iter()
-                .zip(&chain.model.joints)
-                .all(|(t, j)| *t <= j.tau_max)
+            && self.desired_position_excursion <= 0.0
+            && self.desired_velocity_ratio <= 1.0
+            && self.torque_within_limits(chain)
+    }
+
+    /// The measured state stays within the position and velocity limits too.
+    pub fn measured_within_limits(&self) -> bool {
+        self.position_excursion <= 0.0 && self.velocity_ratio <= 1.0
+    }
+
+    fn torque_within_limits(&self, chain: &Chain) -> bool {
+        self.peak_torque
+            .iter()
+            .zip(&chain.model.joints)
+            .all(|(t, j)| *t <= j.tau_max)
     }
 }
 
@@ -119,6 +136,8 @@ struct Run {
     tau: Vec<f64>,
     excursion: f64,
     velocity_ratio: f64,
+    desired_excursion: f64,
+    desired_velocity_ratio: f64,
 }
 
 fn nan_max(m: &mut f64, v: f64) {
@@ -149,11 +168,19 @@ fn run_one(
     let (lo, hi) = joint_interval_extremes(&mut plant, &chain.gains, reference, &rec, knots);
     let n = rec.dof;
     let (mut excursion, mut velocity_ratio) = (0.0f64, 0.0f64);
+    let (mut desired_excursion, mut desired_velocity_ratio) = (0.0f64, 0.0f64);
     for k in 0..rec.len() {
         for (i, j) in chain.model.joints.iter().enumerate() {
-            let q = rec.at(&rec.q, k)[i];
+            let (q, qd) = (rec.at(&rec.q, k)[i], rec.at(&rec.qdot, k)[i]);
             nan_max(&mut excursion, (j.q_min - q).max(q - j.q_max).max(0.0));
-            nan_max(&mut velocity_ratio, rec.at(&rec.qdot, k)[i].abs() / j.v_max);
+            nan_max(&mut velocity_ratio, qd.abs() / j.v_max);
+            // q_d = q + e, qdot_d = qdot + edot
+            let (q_d, qd_d) = (q + rec.at(&rec.e, k)[i], qd + rec.at(&rec.edot, k)[i]);
+            nan_max(
+                &mut desired_excursion,
+                (j.q_min - q_d).max(q_d - j.q_max).max(0.0),
+            );
+            nan_max(&mut desired_velocity_ratio, qd_d.abs() / j.v_max);
         }
     }
     debug_assert_eq!(n, chain.dof());
@@ -168,6 +195,8 @@ fn run_one(
         tau: rec.max_abs_torque(),
         excursion,
         velocity_ratio,
+        desired_excursion,
+        desired_velocity_ratio,
     })
 }
 
@@ -208,6 +237,8 @@ pub fn simulate_models(
                 }
                 nan_max(&mut c.position_excursion, r.excursion);
                 nan_max(&mut c.velocity_ratio, r.velocity_ratio);
+                nan_max(&mut c.desired_position_excursion, r.desired_excursion);
+                nan_max(&mut c.desired_velocity_ratio, r.desired_velocity_ratio);
             }
             Err(e) => c.failures.push(e),
         }
@@ -556,8 +587,15 @@ pub struct JointOutcome {
     pub feasible: bool,
     /// The verdict in words (Debug form).
     pub verdict: String,
-    /// The closed loop stayed within every limit under every model run.
+    /// In simulation, under every model run: commanded torque within its limits and the desired
+    /// motion within its position and velocity limits ([`JointComparison::within_limits`]).
     pub sim_feasible: bool,
+    /// The measured state also stayed within the position and velocity limits.
+    pub measured_within_limits: bool,
+    /// Largest measured |qdot_i| / v_max_i and position excursion (rad), over every model.
+    pub measured_velocity_ratio: f64,
+    /// See `measured_velocity_ratio`.
+    pub measured_position_excursion: f64,
     /// The binding joint (smallest relative margin of the bound; 0-based).
     pub binding_joint: usize,
     /// max |bound| / max simulated |tau| on the binding joint, over the whole motion.
@@ -634,6 +672,9 @@ pub struct JointSummary {
     pub proven_and_sim_feasible: usize,
     /// Proven feasible but a simulation left a limit (a wrong "feasible": must be 0).
     pub wrong_feasible: usize,
+    /// Proven feasible and sim-feasible, but the measured state (desired minus the bounded
+    /// error) left a position or velocity limit: what the check does not claim, counted.
+    pub proven_measured_outside: usize,
     /// bound / simulated on the binding joint.
     pub ratio: Spread,
     /// Check wall time (ms).
@@ -905,7 +946,8 @@ pub fn run_joint(
     let mut violations = Vec::new();
     for (case, outs) in cases.iter().zip(&outcomes) {
         for o in outs {
-            if !o.violations.is_empty() || !o.failures.is_empty() || o.check_error.is_some() {
+            let wrong = o.feasible && !o.sim_feasible;
+            if wrong || !o.violations.is_empty() || !o.failures.is_empty() || o.check_error.is_some() {
                 violations.push((case.clone(), o.clone()));
             }
         }
@@ -937,6 +979,9 @@ fn evaluate(
         feasible: false,
         verdict: String::new(),
         sim_feasible: false,
+        measured_within_limits: false,
+        measured_velocity_ratio: f64::NAN,
+        measured_position_excursion: f64::NAN,
         binding_joint: 0,
         ratio: f64::NAN,
         simulations: 0,
@@ -979,6 +1024,9 @@ fn evaluate(
     }
     out.simulations = c.simulations;
     out.sim_feasible = c.within_limits(chain);
+    out.measured_within_limits = c.measured_within_limits();
+    out.measured_velocity_ratio = c.velocity_ratio;
+    out.measured_position_excursion = c.position_excursion;
     out.failures = c.failures.clone();
     // an unbounded tracking error leaves no torque bound to compare (the verdict says so)
     if !report.intervals.is_empty()
@@ -1042,6 +1090,7 @@ fn summarize<'a>(d_bar: f64, outs: impl Iterator<Item = &'a JointOutcome>) -> Jo
         sim_feasible: count(&|o| o.sim_feasible),
         proven_and_sim_feasible: count(&|o| o.feasible && o.sim_feasible),
         wrong_feasible: count(&|o| o.feasible && !o.sim_feasible),
+        proven_measured_outside: count(&|o| o.feasible && o.sim_feasible && !o.measured_within_limits),
         ratio: Spread::of(&ratios),
         check_ms: Spread::of(&ms),
     }
@@ -1081,8 +1130,8 @@ pub fn joint_markdown(r: &JointCampaignResult, library: &str) -> String {
         r.config.full_every,
         r.seconds
     ));
-    s.push_str("| d_bar (N m) | simulations | torque violations (strict) | tracking violations | failures | proven feasible | sim-feasible | proven / sim-feasible | wrong feasible | bound / sim, binding joint: median (p95, max) | check ms median (p95) |\n");
-    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("| d_bar (N m) | simulations | torque violations (strict) | tracking violations | failures | proven feasible | sim-feasible | proven / sim-feasible | wrong feasible | proven, measured state beyond a q/qdot limit | bound / sim, binding joint: median (p95, max) | check ms median (p95) |\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for d in &r.summaries {
         let frac = if d.sim_feasible > 0 {
             format!(
@@ -1095,7 +1144,7 @@ pub fn joint_markdown(r: &JointCampaignResult, library: &str) -> String {
             "n/a (none sim-feasible)".into()
         };
         s.push_str(&format!(
-            "| {} | {} | {} ({}) | {} | {} | {} | {} | {frac} | {} | {} ({}, {}) | {} ({}) |\n",
+            "| {} | {} | {} ({}) | {} | {} | {} | {} | {frac} | {} | {} | {} ({}, {}) | {} ({}) |\n",
             d.d_bar,
             d.simulations,
             d.torque_violations,
@@ -1105,6 +1154,7 @@ pub fn joint_markdown(r: &JointCampaignResult, library: &str) -> String {
             d.proven,
             d.sim_feasible,
             d.wrong_feasible,
+            d.proven_measured_outside,
             num(d.ratio.median),
             num(d.ratio.p95),
             num(d.ratio.max),
