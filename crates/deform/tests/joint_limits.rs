@@ -150,3 +150,49 @@ fn a_tiny_budget_leaves_a_tight_case_undecided_and_a_larger_one_decides_it() {
         .unwrap();
     assert!(c.infeasible_in_fact(), "{:?} {:?}", c.verdict, c.refinement);
 }
+
+#[test]
+fn a_velocity_limit_the_desired_motion_meets_but_the_disturbed_robot_may_not_is_refused() {
+    let (mut chain, stored) = setup();
+    let goal = shifted_goal(&[0.1, 0.05, 0.0, -0.05, 0.0, 0.1, 0.0]);
+    // joint 1's desired peak speed by dense sampling, and a limit 0.05 % above it
+    let d = deform::joint_retarget(&stored, &goal).unwrap();
+    let (mut q, mut qd, mut qdd) = (vec![0.0; 7], vec![0.0; 7], vec![0.0; 7]);
+    let mut peak = 0.0f64;
+    for k in 0..=4000 {
+        d.sample(d.motion_time() * k as f64 / 4000.0, &mut q, &mut qd, &mut qdd);
+        peak = peak.max(qd[0].abs());
+    }
+    chain.model.joints[0].v_max = 1.0005 * peak;
+    // no disturbance: the robot tracks exactly, the desired motion's margin suffices
+    let calm = JointChecker::new(&chain, JointSettings::default().d_bar(0.0))
+        .unwrap()
+        .check(&stored, &goal)
+        .unwrap();
+    assert!(calm.feasible, "{:?}", calm.verdict);
+    // under 1.2 N m the robot's speed is only known within edot_max of the desired one,
+    // which is far more than 0.05 % of it: not proven (and not infeasible in fact)
+    let pushed = JointChecker::new(&chain, JointSettings::default().d_bar(1.2))
+        .unwrap()
+        .check(&stored, &goal)
+        .unwrap();
+    assert!(
+        pushed.tracking.edot_max[0] > 0.0005 * peak,
+        "{:?}",
+        pushed.tracking.edot_max
+    );
+    assert!(
+        matches!(
+            pushed.verdict,
+            JointVerdict::JointLimit {
+                joint: 0,
+                kind: LimitKind::Velocity,
+                certain: false,
+                ..
+            }
+        ),
+        "{:?}",
+        pushed.verdict
+    );
+    assert!(!pushed.feasible && pushed.undecided() && !pushed.infeasible_in_fact());
+}

@@ -149,8 +149,10 @@ pub enum JointVerdict {
         /// Joint (0-based).
         joint: usize,
     },
-    /// A desired position or velocity could not be proven within its limit on an interval;
-    /// `certain` when a sampled point of the motion is outside it.
+    /// A position or velocity could not be proven within its limit on an interval: the
+    /// desired one, or the measured one (the desired box widened by the tracking bound, what
+    /// the robot actually reaches under the disturbance); `certain` when a sampled point of
+    /// the desired motion is outside it.
     JointLimit {
         /// Grid interval.
         interval: usize,
@@ -644,7 +646,7 @@ impl JointChecker {
                 ir.qdd_abs.push(ws.qdd[i].mag());
             }
             if limit_failure.is_none() {
-                limit_failure = self.prove_limits(d, ws, c);
+                limit_failure = self.prove_limits(d, ws, c, None);
             }
         }
         // 2. the tracking bound
@@ -657,6 +659,16 @@ impl JointChecker {
                 std::mem::take(&mut report.tracking.edot_max),
                 std::mem::take(&mut report.tracking.u_max),
             );
+            // The robot's own state is the desired one within the tracking bound: its
+            // positions and velocities must stay within the limits too.
+            if verdict.is_none() {
+                for c in 0..cells {
+                    verdict = self.prove_limits(d, ws, c, Some((&e, &ed)));
+                    if verdict.is_some() {
+                        break;
+                    }
+                }
+            }
             let errs = Errors {
                 e: &e,
                 edot: &ed,
@@ -770,7 +782,13 @@ impl JointChecker {
 
     /// Proves q_min <= q_d <= q_max and |qdot_d| <= v_max on cell `c` (boxes, bisected in
     /// time to [`JointSettings::limit_depth`]); the failure, if any.
-    fn prove_limits(&self, d: &JointDeformed<'_>, ws: &mut Workspace, c: usize) -> Option<JointVerdict> {
+    fn prove_limits(
+        &self,
+        d: &JointDeformed<'_>,
+        ws: &mut Workspace,
+        c: usize,
+        widen: Option<(&[f64], &[f64])>,
+    ) -> Option<JointVerdict> {
         let g = ws.cells[c].g;
         ws.stack.clear();
         ws.stack.push(Leaf {
@@ -781,9 +799,15 @@ impl JointChecker {
         while let Some(leaf) = ws.stack.pop() {
             self.boxes(ws, c, leaf.a, leaf.b);
             let bad = (0..ws.n).find_map(|i| {
-                if !(ws.q[i].lo() >= self.q_min[i] && ws.q[i].hi() <= self.q_max[i]) {
+                let (e, ed) = widen.map_or((0.0, 0.0), |(e, ed)| (e[i], ed[i]));
+                // outward: the widened ends are rounded away from the box
+                let (lo, hi) = (
+                    robot::interval::round_down(ws.q[i].lo() - e),
+                    robot::interval::round_up(ws.q[i].hi() + e),
+                );
+                if !(lo >= self.q_min[i] && hi <= self.q_max[i]) {
                     Some((i, LimitKind::Position))
-                } else if !(ws.qd[i].mag() <= self.v_max[i]) {
+                } else if !(robot::interval::round_up(ws.qd[i].mag() + ed) <= self.v_max[i]) {
                     Some((i, LimitKind::Velocity))
                 } else {
                     None
@@ -806,6 +830,25 @@ impl JointChecker {
                         kind,
                         certain: true,
                     });
+                }
+                // Within the limit itself but not by the tracking bound: no split can
+                // prove it, the bound is what is too wide (undecided, not in fact).
+                if let Some((e, ed)) = widen {
+                    let near = match kind {
+                        LimitKind::Position => {
+                            !(ws.fq[joint] - e[joint] >= self.q_min[joint]
+                                && ws.fq[joint] + e[joint] <= self.q_max[joint])
+                        }
+                        LimitKind::Velocity => !(ws.fqd[joint].abs() + ed[joint] <= self.v_max[joint]),
+                    };
+                    if near {
+                        return Some(JointVerdict::JointLimit {
+                            interval: c,
+                            joint,
+                            kind,
+                            certain: false,
+                        });
+                    }
                 }
             }
             if leaf.depth >= self.settings.limit_depth {
