@@ -58,8 +58,10 @@ fn a_panda_query_prints_one_row_per_joint_and_the_verdict() {
         "robots/panda.toml",
         "--goal-q",
         GOAL,
+        // joint 1 peaks near its speed limit: at 1.2 N m the robot's own speed (within the
+        // tracking bound) is not proven below it, so a small disturbance here
         "--d-bar",
-        "1.2",
+        "0.2",
     ]);
     assert_eq!(code, 0, "{out}\n{err}");
     assert!(out.contains("entry: reach (#1, nearest end state"), "{out}");

@@ -339,7 +339,7 @@ fn verdict_line(r: &JointReport) -> String {
                 )
             } else {
                 format!(
-                    "verdict: INFEASIBLE (undecided): the desired {what} of {} could not be proven within its limit on [{:.4}, {:.4}] s",
+                    "verdict: INFEASIBLE (undecided): the {what} of {} (desired, or the robot's within the tracking bound) could not be proven within its limit on [{:.4}, {:.4}] s",
                     name(joint),
                     iv.t0,
                     iv.t1
