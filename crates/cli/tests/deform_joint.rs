@@ -101,6 +101,50 @@ fn a_panda_query_prints_one_row_per_joint_and_the_verdict() {
 }
 
 #[test]
+fn simulate_replays_the_query_in_closed_loop_and_finds_no_violation() {
+    let dir = tempfile::tempdir().unwrap();
+    let lib = library(dir.path());
+    let lib = lib.to_str().unwrap();
+    // d_bar = 0: one undisturbed run, whose torque must lie within every interval's bound
+    let (code, out, err) = deform(&[
+        "--library",
+        lib,
+        "--robot",
+        "robots/panda.toml",
+        "--goal-q",
+        GOAL,
+        "--d-bar",
+        "0",
+        "--simulate",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let sim = &v["simulation"];
+    assert_eq!(sim["violations"].as_array().unwrap().len(), 0, "{sim}");
+    assert_eq!(sim["comparison"]["simulations"], 1);
+    let peak = sim["comparison"]["peak_torque"].as_array().unwrap();
+    assert_eq!(peak.len(), 7);
+    assert!(peak[1].as_f64().unwrap() > 1.0, "joint 2 holds the arm: {peak:?}");
+    let (code, out, _) = deform(&[
+        "--library",
+        lib,
+        "--robot",
+        "robots/panda.toml",
+        "--goal-q",
+        GOAL,
+        "--d-bar",
+        "0",
+        "--simulate",
+    ]);
+    assert_eq!(code, 0, "{out}");
+    assert!(
+        out.contains("simulated: 1 closed-loop run(s)") && out.contains("violations: 0"),
+        "{out}"
+    );
+}
+
+#[test]
 fn an_infeasible_motion_exits_3_and_bad_input_exits_2_with_one_line() {
     let dir = tempfile::tempdir().unwrap();
     let lib = library(dir.path());

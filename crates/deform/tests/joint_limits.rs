@@ -196,3 +196,25 @@ fn a_velocity_limit_the_desired_motion_meets_but_the_disturbed_robot_may_not_is_
     );
     assert!(!pushed.feasible && pushed.undecided() && !pushed.infeasible_in_fact());
 }
+
+#[test]
+fn a_disturbance_that_could_push_the_robot_past_its_limits_is_never_feasible() {
+    let (chain, stored) = setup();
+    // 1e4 N m: the tracking bound still closes (M >= diag(armature) bounds M^-1 for every
+    // q), but it is radians wide, so the robot's own positions are not within the limits
+    let r = JointChecker::new(&chain, JointSettings::default().d_bar(1e4))
+        .unwrap()
+        .check(&stored, &shifted_goal(&[0.1, 0.05, 0.0, -0.05, 0.0, 0.1, 0.0]))
+        .unwrap();
+    assert!(
+        r.tracking.e_max.iter().all(|e| *e > 1.0),
+        "{:?}",
+        r.tracking.e_max
+    );
+    assert!(
+        matches!(r.verdict, JointVerdict::JointLimit { certain: false, .. }),
+        "{:?}",
+        r.verdict
+    );
+    assert!(!r.feasible && r.undecided() && !r.infeasible_in_fact());
+}

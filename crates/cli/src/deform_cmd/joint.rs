@@ -102,6 +102,13 @@ pub struct JointDeformArgs {
     /// Print one JSON document instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Also replay the deformed motion in closed loop (computed torque + PD, RK4 at 0.5 ms)
+    /// under the disturbance set (constant corners, bang-bang, sign feedback, the worst case
+    /// per joint and interval) and compare every simulated torque and tracking error with its
+    /// sound bound. A simulated value beyond its bound is a VIOLATION (exit 1: the bound is
+    /// wrong, a bug to report).
+    #[arg(long)]
+    pub simulate: bool,
 }
 
 /// Whether the raw arguments name a joint-space library (`--library X` or `--library=X`, X
@@ -289,6 +296,15 @@ struct Document<'a> {
     verdict_line: String,
     exit_code: i32,
     report: &'a JointReport,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    simulation: Option<Simulation<'a>>,
+}
+
+/// `--simulate`'s result in the JSON document.
+#[derive(serde::Serialize)]
+struct Simulation<'a> {
+    comparison: &'a campaign::joint::JointComparison,
+    violations: &'a [campaign::joint::JointViolation],
 }
 
 /// The verdict in one line.
@@ -549,6 +565,18 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
     let report = checker
         .check(&stored, &goal)
         .map_err(|e| super::query::deform_error(e, &entry.name))?;
+    let simulated = if args.simulate {
+        let d =
+            deform::joint_retarget(&stored, &goal).map_err(|e| super::query::deform_error(e, &entry.name))?;
+        Some(campaign::joint::simulate_check(
+            &chain,
+            &d,
+            &report,
+            sim::DEFAULT_STEP,
+        ))
+    } else {
+        None
+    };
     let code = if report.feasible { EXIT_OK } else { EXIT_INFEASIBLE };
     let lost = if report.feasible {
         "the report (verdict: feasible)"
@@ -567,12 +595,83 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
             verdict_line: verdict_line(&report),
             exit_code: code,
             report: &report,
+            simulation: simulated.as_ref().map(|(c, v)| Simulation {
+                comparison: c,
+                violations: v,
+            }),
         };
         let text = serde_json::to_string_pretty(&doc)
             .map_err(|e| CliError::internal(format!("the JSON report could not be written: {e}")))?;
         print_out(&format!("{text}\n"), lost)?;
     } else {
-        print_out(&render(&chain.model.name, &args.library, &sel, &report), lost)?;
+        let mut text = render(&chain.model.name, &args.library, &sel, &report);
+        if let Some((c, v)) = &simulated {
+            text.push_str(&simulation_lines(&report, c, v));
+        }
+        print_out(&text, lost)?;
+    }
+    if let Some((c, _)) = &simulated
+        && !c.failures.is_empty()
+    {
+        return Err(CliError::internal(format!(
+            "--simulate: {} closed-loop run(s) failed ({}); no comparison is complete",
+            c.failures.len(),
+            shown(&c.failures[0])
+        )));
+    }
+    if let Some((_, v)) = &simulated
+        && !v.is_empty()
+    {
+        return Err(CliError::internal(format!(
+            "--simulate: {} simulated value(s) exceed their sound bound (printed as VIOLATION): \
+             the bound is wrong; this is a bug, please report the query",
+            v.len()
+        )));
     }
     Ok(code)
+}
+
+/// The text lines of `--simulate`: per joint the simulated peak torque against the bound's
+/// peak, the simulated tracking errors against their bounds, and every violation.
+fn simulation_lines(
+    r: &JointReport,
+    c: &campaign::joint::JointComparison,
+    v: &[campaign::joint::JointViolation],
+) -> String {
+    let mut s = format!(
+        "simulated: {} closed-loop run(s), RK4 at {} ms\njoint          sim |tau| N m   bound N m   sim |e| rad   bound |e|\n",
+        c.simulations,
+        sim::DEFAULT_STEP * 1e3
+    );
+    for (j, name) in r.joint_names.iter().enumerate() {
+        let bound = r
+            .intervals
+            .iter()
+            .map(|iv| iv.torque_hi[j].abs().max(iv.torque_lo[j].abs()))
+            .fold(0.0f64, f64::max);
+        s.push_str(&format!(
+            "{:<14} {:>13.3} {:>11.3} {:>13.2e} {:>11.2e}\n",
+            shown(name),
+            c.peak_torque[j],
+            bound,
+            c.e[j],
+            r.tracking.e_max[j]
+        ));
+    }
+    for x in v {
+        s.push_str(&format!(
+            "VIOLATION: {:?} of {} on interval {}: simulated {:.6} beyond the bound {:.6} (slack {:.2e})\n",
+            x.bound,
+            shown(&r.joint_names[x.joint]),
+            x.interval,
+            x.simulated,
+            x.limit,
+            x.slack
+        ));
+    }
+    for f in &c.failures {
+        s.push_str(&format!("simulation failed: {}\n", shown(f)));
+    }
+    s.push_str(&format!("violations: {}\n", v.len()));
+    s
 }

@@ -695,6 +695,11 @@ impl JointChecker {
                 });
             }
         } else {
+            // No tracking bound: say so in the numbers too (null in JSON), not a last iterate.
+            let tr = &mut report.tracking;
+            for v in [&mut tr.e_max, &mut tr.edot_max, &mut tr.u_max] {
+                v.iter_mut().for_each(|x| *x = f64::INFINITY);
+            }
             for ir in report.intervals.iter_mut() {
                 ir.torque_lo.clear();
                 ir.torque_lo.resize(n, f64::NEG_INFINITY);
