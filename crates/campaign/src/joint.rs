@@ -1165,7 +1165,7 @@ pub fn joint_markdown(r: &JointCampaignResult, library: &str) -> String {
     s
 }
 
-/// A hand-made library around the reference motion of the shipped arms (docs/robots.md:
+/// A hand-made library around the reference motion of the shipped arms (docs/method.md §6:
 /// `panda-reach`, `ur5-reach`), for a campaign before a baked library exists: quintics from the
 /// reference start at rest to a 3 x 3 grid of end positions around the reference end (the
 /// first joint and a second large joint moved by -0.2, 0, +0.2 rad), with the reference end

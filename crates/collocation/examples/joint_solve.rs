@@ -1,4 +1,4 @@
-//! Solves a joint-space reference problem (`panda-reach` or `ur5-reach`, docs/robots.md) from
+//! Solves a joint-space reference problem (`panda-reach` or `ur5-reach`, docs/method.md §6) from
 //! the linear initial guess several times and prints the objective and the median wall time:
 //! the Rust side of `scripts/compare-ipopt --joint`.
 //!

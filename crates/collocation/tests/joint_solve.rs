@@ -1,4 +1,4 @@
-//! The joint-space reference problems (docs/robots.md) solve at N = 20, 40 and 80: KKT
+//! The joint-space reference problems (docs/method.md §6) solve at N = 20, 40 and 80: KKT
 //! conditions recomputed from the NLP's own functions, the objective converged in N, no limit
 //! active, and the objective equal to IPOPT's on the same NLP to 6 digits (golden file by
 //! scripts/compare-ipopt --joint). planar3's URDF solves a small joint-space problem too.
@@ -106,7 +106,7 @@ fn reference(name: &str, robot: &str, problem: JointProblem) {
             "{name} N = {n}: J = {} against IPOPT's {ipopt}",
             r.objective
         );
-        // docs/robots.md: no limit active, a joint above half its velocity limit
+        // docs/method.md §6: no limit active, a joint above half its velocity limit
         assert!(
             r.velocity_ratio
                 .iter()

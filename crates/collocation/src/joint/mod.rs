@@ -76,7 +76,7 @@ pub struct JointProblem {
 }
 
 impl JointProblem {
-    /// The reference motion `panda-reach` of docs/robots.md (for robots/panda.toml): tf = 0.8 s
+    /// The reference motion `panda-reach` of docs/method.md §6 (for robots/panda.toml): tf = 0.8 s
     /// from rest at q0 = (0, -pi/4, 0, -3pi/4, 0, pi/2, pi/4) to q = (1.0, -0.35, 0, -2.2, 0,
     /// 1.9, pi/4) moving at qdot = (1.2, 0.6, 0, 0.6, 0, 0, 0), effort above gravity, N = 40.
     pub fn panda_reach() -> Self {
@@ -100,7 +100,7 @@ impl JointProblem {
         }
     }
 
-    /// The reference motion `ur5-reach` of docs/robots.md (for robots/ur5.toml): tf = 0.8 s from
+    /// The reference motion `ur5-reach` of docs/method.md §6 (for robots/ur5.toml): tf = 0.8 s from
     /// rest at q0 = (0, -pi/2, pi/2, -pi/2, -pi/2, 0) to q = (1.2, -1.1, 1.1, -1.5, -pi/2, 0)
     /// moving at qdot = (1.8, 0.6, -0.6, 0, 0, 0), effort above gravity, N = 40.
     pub fn ur5_reach() -> Self {
