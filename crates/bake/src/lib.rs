@@ -83,4 +83,20 @@ impl AnySpec {
             BakeSpec::from_toml(&text, path).map(AnySpec::Task)
         }
     }
+
+    /// The spec's file.
+    pub fn path(&self) -> &std::path::Path {
+        match self {
+            AnySpec::Task(s) => &s.path,
+            AnySpec::Joint(s) => &s.path,
+        }
+    }
+
+    /// The robot file the spec names.
+    pub fn robot_path(&self) -> &std::path::Path {
+        match self {
+            AnySpec::Task(s) => &s.robot_path,
+            AnySpec::Joint(s) => &s.robot_path,
+        }
+    }
 }

@@ -38,61 +38,54 @@ pub fn run(args: &MergeArgs) -> Result<i32, CliError> {
     refuse_same_file(&[("-o", &args.out)], &inputs)?;
     let spec = args.config.as_deref().map(AnySpec::from_file).transpose()?;
     if let Some(spec) = &spec {
-        let robot = match spec {
-            AnySpec::Task(s) => &s.robot_path,
-            AnySpec::Joint(s) => &s.robot_path,
-        };
-        refuse_same_file(&[("-o", &args.out)], &[("the spec's robot file", robot)])?;
+        refuse_same_file(
+            &[("-o", &args.out)],
+            &[("the spec's robot file", spec.robot_path())],
+        )?;
     }
     ensure_writable(&args.out, "--out")?;
     // A bake writing the same file would lose this merge, or this merge its checkpoint.
     let _lock = super::guard::OutputLock::acquire(&args.out, "-o")?;
-    if args
+    let joint = args
         .inputs
         .first()
-        .is_some_and(|p| jformat::is_joint_library_file(p))
-    {
-        let spec = match spec {
-            None => None,
-            Some(AnySpec::Joint(s)) => Some(s),
-            Some(AnySpec::Task(s)) => {
-                return Err(CliError::input(format!(
-                    "{}: a planar3 spec, but the inputs are joint-space libraries; give the spec they were baked from",
-                    s.path.display()
-                )));
-            }
-        };
-        let lib = merge_joint_files(&args.inputs, spec.as_ref())?;
-        jformat::write(&args.out, &lib).map_err(|e| CliError::input(e.to_string()))?;
-        print_out(
-            &format!(
-                "merged {} libraries into {} ({} entries)\n",
-                args.inputs.len(),
-                args.out.display(),
-                lib.entries.len()
-            ),
-            "the report (the library was written)",
-        )?;
-        return Ok(EXIT_OK);
-    }
-    let spec = match spec {
-        None => None,
-        Some(AnySpec::Task(s)) => Some(s),
-        Some(AnySpec::Joint(s)) => {
+        .is_some_and(|p| jformat::is_joint_library_file(p));
+    let entries = match (joint, &spec) {
+        (true, None | Some(AnySpec::Joint(_))) => {
+            let spec = match &spec {
+                Some(AnySpec::Joint(s)) => Some(s),
+                _ => None,
+            };
+            let lib = merge_joint_files(&args.inputs, spec)?;
+            jformat::write(&args.out, &lib).map_err(|e| CliError::input(e.to_string()))?;
+            lib.entries.len()
+        }
+        (false, None | Some(AnySpec::Task(_))) => {
+            let spec = match &spec {
+                Some(AnySpec::Task(s)) => Some(s),
+                _ => None,
+            };
+            let lib = merge_files(&args.inputs, spec)?;
+            library::write(&args.out, &lib).map_err(|e| CliError::input(e.to_string()))?;
+            lib.entries.len()
+        }
+        (joint, Some(s)) => {
+            let (spec_kind, lib_kind) = if joint {
+                ("planar3", "joint-space")
+            } else {
+                ("joint-space", "planar3")
+            };
             return Err(CliError::input(format!(
-                "{}: a joint-space spec, but the inputs are planar3 libraries; give the spec they were baked from",
-                s.path.display()
+                "{}: a {spec_kind} spec, but the inputs are {lib_kind} libraries; give the spec they were baked from",
+                s.path().display()
             )));
         }
     };
-    let lib = merge_files(&args.inputs, spec.as_ref())?;
-    library::write(&args.out, &lib).map_err(|e| CliError::input(e.to_string()))?;
     print_out(
         &format!(
-            "merged {} libraries into {} ({} entries)\n",
+            "merged {} libraries into {} ({entries} entries)\n",
             args.inputs.len(),
             args.out.display(),
-            lib.entries.len()
         ),
         "the report (the library was written)",
     )?;
