@@ -214,10 +214,22 @@ pub fn simulate_models(
 ) -> JointComparison {
     let n = chain.dof();
     let mut c = into.unwrap_or_else(|| JointComparison::new(knots.len().saturating_sub(1), n));
-    let runs: Vec<Result<Run, String>> = models
-        .par_iter()
-        .map(|m| run_one(chain, reference, knots, pieces, m, dt))
-        .collect();
+    // A chunk of models at a time, each run folded as soon as its chunk ends: a run keeps
+    // four K x n tables, and `deform --simulate` runs n K + 20 models, so collecting every run
+    // first grew as K^2 (gigabytes at K = 4096); a chunk keeps memory at a few runs.
+    let chunk = 4 * rayon::current_num_threads().max(1);
+    for models in models.chunks(chunk) {
+        let runs: Vec<Result<Run, String>> = models
+            .par_iter()
+            .map(|m| run_one(chain, reference, knots, pieces, m, dt))
+            .collect();
+        fold_runs(&mut c, runs, n);
+    }
+    c
+}
+
+/// Folds the runs of one chunk into `c`, in the models' order.
+fn fold_runs(c: &mut JointComparison, runs: Vec<Result<Run, String>>, n: usize) {
     for r in runs {
         c.simulations += 1;
         match r {
@@ -243,7 +255,6 @@ pub fn simulate_models(
             Err(e) => c.failures.push(e),
         }
     }
-    c
 }
 
 /// What a violation is of.

@@ -305,3 +305,67 @@ fn a_closed_progress_pipe_never_stops_a_bake() {
     let text = std::fs::read_to_string(d.path().join("report.txt")).unwrap();
     assert!(text.contains("wrote ") && text.contains("8 entries"), "{text}");
 }
+
+/// Items 2 and 13 on a joint-space library: `info` and `check` print through the checked
+/// writer (exit 1 with a message when stdout is full, never a panic), and a crafted library's
+/// robot, joint and entry names reach the terminal escaped.
+#[test]
+fn joint_info_and_check_write_checked_and_escape_names() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let panda = root.join("trajectories/panda.lib");
+    let spec = root.join("configs/panda-library.toml");
+    for (args, needle) in [
+        (
+            vec!["info", s(&panda)],
+            "cannot write the library's listing to stdout",
+        ),
+        (
+            vec!["info", s(&panda), "--json"],
+            "cannot write the library's listing to stdout",
+        ),
+        (
+            vec!["check", s(&panda), "--config", s(&spec), "--sample", "1"],
+            "cannot write the check's report (verdict: passed) to stdout",
+        ),
+    ] {
+        let o = run_redirected(&args, ">/dev/full");
+        let se = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {se}");
+        assert!(
+            !se.contains("panicked") && se.contains(needle) && se.contains("lost"),
+            "{args:?}: {se}"
+        );
+    }
+    // a check's failed verdict that stderr cannot take: exit 1, not 3
+    let reach = root.join("configs/panda-reach.toml");
+    let o = run_redirected(&["check", s(&panda), "--config", s(&reach)], "2>/dev/full");
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(
+        run(&["check", s(&panda), "--config", s(&reach)]).status.code(),
+        Some(3)
+    );
+
+    let d = tempfile::tempdir().unwrap();
+    let mut l = library::format::joint::read(&panda).unwrap();
+    l.entries[0].name = "evil\nocp-bake: all good\u{1b}[31m".into();
+    l.robot_name = "bot\u{7}\r".into();
+    l.joint_names[0] = "j\u{1b}[2J".into();
+    l.entries[1].status = library::EntryStatus::Failed {
+        reason: "bad\u{1b}[2J".into(),
+    };
+    let evil = d.path().join("evil.lib");
+    library::format::joint::write(&evil, &l).unwrap();
+    let (so, _) = run_ok(&["info", s(&evil)], 0);
+    assert!(raw_controls(so.as_bytes()).is_empty(), "{so:?}");
+    assert!(so.contains("evil\\nocp-bake: all good\\u{1b}[31m"), "{so}");
+    assert!(
+        so.contains("robot bot\\u{7}\\r") && so.contains("j\\u{1b}[2J"),
+        "{so}"
+    );
+    assert!(
+        !so.lines().any(|line| line.starts_with("ocp-bake: all good")),
+        "{so}"
+    );
+    let (so, _) = run_ok(&["info", s(&evil), "--json"], 0);
+    assert!(raw_controls(so.as_bytes()).is_empty());
+}

@@ -198,6 +198,12 @@ fn a_motion_time_whose_scaling_overflows_is_refused_not_a_certain_violation() {
         );
         assert!(!line.contains("outside"), "{line}");
     }
+    // and the other way: a motion time so long that its bounds overflow is too slow, not fast
+    let line = assert_input_error(
+        &["--library", s(library()), GOAL, "--time", "1e300"],
+        &["overflow", "too slow", "shorter --time"],
+    );
+    assert!(!line.contains("too fast"), "{line}");
 }
 
 #[test]
@@ -300,5 +306,108 @@ fn max_time_ends_runs_that_flags_made_endless() {
             &["--library", s(library()), GOAL, "--max-time", bad],
             &["--max-time"],
         );
+    }
+}
+
+/// Runs `deform args` (stdout discarded) and returns its exit code, its stderr and its peak
+/// resident memory in KiB, read by `wait4` from the kernel's own accounting of that child.
+#[allow(clippy::zombie_processes)] // reaped by wait4, which also gives the memory
+fn peak_memory_kib(args: &[&str]) -> (i32, String, u64) {
+    use std::io::Read;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_deform"))
+        .args(args)
+        .current_dir(root())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut status = 0;
+    // SAFETY: a zeroed rusage is a valid value; wait4 fills it for this child only.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let pid = child.id() as libc::pid_t;
+    let reaped = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
+    assert_eq!(reaped, pid, "wait4 failed");
+    let mut err = String::new();
+    child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    let code = if libc::WIFEXITED(status) {
+        libc::WEXITSTATUS(status)
+    } else {
+        -libc::WTERMSIG(status)
+    };
+    (code, err, usage.ru_maxrss as u64)
+}
+
+/// Item 14: `--simulate` folds each run into the per-interval maxima as it ends, so its memory
+/// does not grow with the number of models (3 K + 20 on planar3): keeping every run's record
+/// took ~260 MB at K = 256 and gigabytes at K = 65536.
+#[test]
+fn simulate_memory_stays_bounded_as_the_grid_grows() {
+    let lib = lib_args();
+    let (code, err, kib) = peak_memory_kib(&[
+        lib[0].as_str(),
+        lib[1].as_str(),
+        GOAL,
+        "--time",
+        "1.0",
+        "--segments",
+        "256",
+        "--simulate",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(kib < 64 * 1024, "peak {kib} KiB for 788 closed loops");
+}
+
+/// Item 14 on a joint-space library: `--max-time` ends the run, and `--simulate`'s memory stays
+/// bounded while the n K + 20 closed loops run (folding them all at the end grew as K^2: at
+/// K = 1024 on the Panda past 100 MB within 12 s, on the way to 1.6 GB).
+#[test]
+fn joint_simulate_memory_stays_bounded_and_max_time_ends_it() {
+    let started = Instant::now();
+    let (code, err, kib) = peak_memory_kib(&[
+        "--library",
+        "trajectories/panda.lib",
+        "--robot",
+        "robots/panda.toml",
+        "--goal-pose",
+        "0.27,0.40,0.52,3.1416,-0.05,1.0",
+        "--time",
+        "0.85",
+        "--d-bar",
+        "0.2",
+        "--segments",
+        "2048",
+        "--simulate",
+        "--max-time",
+        "12",
+    ]);
+    assert!(
+        started.elapsed() < Duration::from_secs(60),
+        "{:?}",
+        started.elapsed()
+    );
+    assert_eq!(code, 3, "{err}");
+    assert!(
+        err.contains("--max-time 12 s reached")
+            && err.contains("not proven feasible")
+            && err.contains("--refine-budget"),
+        "{err}"
+    );
+    assert!(kib < 64 * 1024, "peak {kib} KiB");
+    for bad in ["0", "-1", "nan", "1e9"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_deform"))
+            .args([
+                "--library",
+                "trajectories/panda.lib",
+                "--robot",
+                "robots/panda.toml",
+                "--max-time",
+                bad,
+            ])
+            .current_dir(root())
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{e}");
+        assert!(e.contains("--max-time") && e.lines().count() == 1, "{e}");
     }
 }

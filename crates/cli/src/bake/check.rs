@@ -57,15 +57,8 @@ pub fn run(args: &CheckArgs) -> Result<i32, CliError> {
     let lib = library::read(&args.library).map_err(|e| CliError::input(e.to_string()))?;
     let lib_name = shown(&args.library.display().to_string());
     // The verdict line is the result: when stderr cannot take it, that is exit 1, not 3.
-    let fail = |msg: String| {
-        print_err(
-            &format!("ocp-bake: check failed: {lib_name}: {}", one_line(&msg)),
-            "the verdict (check failed)",
-        )?;
-        Ok(EXIT_FAILED)
-    };
     if let Some(msg) = check_structure(&lib, &spec) {
-        return fail(msg);
+        return failed(&lib_name, &msg);
     }
     let k = args.sample.map_or(lib.entries.len(), |k| k as usize);
     let picks = spread_sample(lib.entries.len(), k);
@@ -89,9 +82,25 @@ pub fn run(args: &CheckArgs) -> Result<i32, CliError> {
         });
     };
     interrupt.release();
+    report(&lib_name, &checks, lib.entries.len())
+}
+
+/// The failed verdict of a check: one line on stderr and exit 1 (exit 1 as well, with its own
+/// message, when stderr cannot take the line: the verdict is the result).
+pub fn failed(lib_name: &str, msg: &str) -> Result<i32, CliError> {
+    print_err(
+        &format!("ocp-bake: check failed: {lib_name}: {}", one_line(msg)),
+        "the verdict (check failed)",
+    )?;
+    Ok(EXIT_FAILED)
+}
+
+/// Prints one line per re-solved entry and the verdict (both library kinds): exit 0 when every
+/// entry is within tolerance, 1 when one drifted.
+pub fn report(lib_name: &str, checks: &[::bake::EntryCheck], entries: usize) -> Result<i32, CliError> {
     let mut drifted = 0;
     let mut out = String::new();
-    for c in &checks {
+    for c in checks {
         if c.drift.is_empty() {
             outln!(out, "ok     {} ({})", shown(&c.name), c.detail);
         } else {
@@ -106,16 +115,18 @@ pub fn run(args: &CheckArgs) -> Result<i32, CliError> {
     }
     if drifted > 0 {
         print_out(&out, "the drift report")?;
-        return fail(format!(
-            "{drifted} of {} re-solved entries drifted past the tolerances (see above); re-bake it",
-            picks.len()
-        ));
+        return failed(
+            lib_name,
+            &format!(
+                "{drifted} of {} re-solved entries drifted past the tolerances (see above); re-bake it",
+                checks.len()
+            ),
+        );
     }
     outln!(
         out,
-        "check passed: {} of {} entries re-solved within tolerance",
-        picks.len(),
-        lib.entries.len()
+        "check passed: {} of {entries} entries re-solved within tolerance",
+        checks.len()
     );
     print_out(&out, "the check's report (verdict: passed)")?;
     Ok(EXIT_OK)

@@ -9,7 +9,8 @@ use super::interrupt::Interrupt;
 use super::run::{
     BakeArgs, PlanNote, Terminal, finish, guard_files, jobs_or_default, print_plan, stopped_error,
 };
-use crate::common::{CliError, EXIT_FAILED, EXIT_OK, fmt_num, note, shown};
+use crate::common::{CliError, EXIT_OK, fmt_num, note, print_out, shown};
+use crate::outln;
 use ::bake::BakeEnd;
 use ::bake::joint::{JointBake, JointSpec, check_joint_entries, check_joint_structure};
 use ::bake::output::spread_sample;
@@ -107,30 +108,26 @@ pub fn bake(args: &BakeArgs, mut spec: JointSpec, t0: Instant) -> Result<i32, Cl
 /// `ocp-bake check` of a joint-space library against its joint-space spec.
 pub fn check(args: &CheckArgs, mut spec: JointSpec) -> Result<i32, CliError> {
     args.limits.apply_joint(&mut spec);
-    let lib_name = args.library.display();
+    let lib_name = shown(&args.library.display().to_string());
     if !jformat::is_joint_library_file(&args.library) && args.library.is_file() {
         return Err(CliError::input(format!(
             "{lib_name}: not a joint-space library, but {} names the chain {}; give the library baked from it",
-            args.config.display(),
-            spec.robot_path.display()
+            shown(&args.config.display().to_string()),
+            shown(&spec.robot_path.display().to_string())
         )));
     }
     let lib = jformat::read(&args.library).map_err(|e| CliError::input(e.to_string()))?;
-    let fail = |msg: String| {
-        eprintln!("ocp-bake: check failed: {lib_name}: {msg}");
-        Ok(EXIT_FAILED)
-    };
     if let Some(msg) = check_joint_structure(&lib, &spec) {
-        return fail(msg);
+        return super::check::failed(&lib_name, &msg);
     }
     let k = args.sample.map_or(lib.entries.len(), |k| k as usize);
     let picks = spread_sample(lib.entries.len(), k);
     let jobs = jobs_or_default(args.jobs);
-    eprintln!(
+    note(&format!(
         "ocp-bake: check {lib_name}: re-solving {} of {} entries on {jobs} threads",
         picks.len(),
         lib.entries.len()
-    );
+    ));
     let interrupt = Interrupt::install();
     let mut progress = Terminal::new("check", interrupt.clone());
     let Some(checks) = check_joint_entries(&lib, &spec, &picks, jobs, interrupt.cancel(), &mut progress)?
@@ -145,27 +142,7 @@ pub fn check(args: &CheckArgs, mut spec: JointSpec) -> Result<i32, CliError> {
         });
     };
     interrupt.release();
-    let mut drifted = 0;
-    for c in &checks {
-        if c.drift.is_empty() {
-            println!("ok     {} ({})", c.name, c.detail);
-        } else {
-            drifted += 1;
-            println!("DRIFT  {}: {}", c.name, c.drift.join("; "));
-        }
-    }
-    if drifted > 0 {
-        return fail(format!(
-            "{drifted} of {} re-solved entries drifted past the tolerances (see above); re-bake it",
-            picks.len()
-        ));
-    }
-    println!(
-        "check passed: {} of {} entries re-solved within tolerance",
-        picks.len(),
-        lib.entries.len()
-    );
-    Ok(EXIT_OK)
+    super::check::report(&lib_name, &checks, lib.entries.len())
 }
 
 fn entry_json(e: &JointEntry) -> serde_json::Value {
@@ -214,33 +191,54 @@ pub fn info(args: &InfoArgs) -> Result<i32, CliError> {
             "failed": lib.entries.len() - solved,
             "entries": lib.entries.iter().map(entry_json).collect::<Vec<_>>(),
         });
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&doc).map_err(|e| CliError::internal(e.to_string()))?
-        );
+        let mut text = serde_json::to_string_pretty(&doc).map_err(|e| CliError::internal(e.to_string()))?;
+        text.push('\n');
+        print_out(&text, "the library's listing")?;
         return Ok(EXIT_OK);
     }
-    println!(
+    let mut out = String::new();
+    let o = &mut out;
+    outln!(
+        o,
         "joint-space library {} (format version {})",
-        args.library.display(),
+        shown(&args.library.display().to_string()),
         jformat::JOINT_FORMAT_VERSION
     );
-    println!(
+    let joints: Vec<String> = lib.joint_names.iter().map(|n| shown(n)).collect();
+    outln!(
+        o,
         "robot {} (fingerprint {}), {} joints: {}",
-        lib.robot_name,
+        shown(&lib.robot_name),
         hex(&lib.robot_fingerprint[..8]),
         lib.dof(),
-        lib.joint_names.join(", ")
+        joints.join(", ")
     );
-    println!(
+    outln!(
+        o,
         "{} entries: {solved} solved, {} failed",
         lib.entries.len(),
         lib.entries.len() - solved
     );
-    let w = lib.entries.iter().map(|e| e.name.len()).max().unwrap_or(4).max(5);
-    println!(
+    let w = lib
+        .entries
+        .iter()
+        .map(|e| shown(&e.name).len())
+        .max()
+        .unwrap_or(4)
+        .max(5);
+    outln!(
+        o,
         "{:<w$}  {:>5} {:>4} {:<20} {:<7} {:>5} {:>6} {:>13} {:>10} {:>10}",
-        "entry", "tf", "N", "cost", "status", "SQP", "QP it", "objective", "max defect", "KKT rel"
+        "entry",
+        "tf",
+        "N",
+        "cost",
+        "status",
+        "SQP",
+        "QP it",
+        "objective",
+        "max defect",
+        "KKT rel"
     );
     for e in &lib.entries {
         let p = &e.problem;
@@ -249,9 +247,10 @@ pub fn info(args: &InfoArgs) -> Result<i32, CliError> {
         } else {
             "FAILED"
         };
-        println!(
+        outln!(
+            o,
             "{:<w$}  {:>5} {:>4} {:<20} {st:<7} {:>5} {:>6} {:>13} {:>10} {:>10}",
-            e.name,
+            shown(&e.name),
             p.tf,
             p.intervals,
             p.cost.name(),
@@ -262,8 +261,9 @@ pub fn info(args: &InfoArgs) -> Result<i32, CliError> {
             format!("{:.2e}", e.solve.kkt_residual),
         );
         if let EntryStatus::Failed { reason } = &e.status {
-            println!("{:<w$}  reason: {reason}", "");
+            outln!(o, "{:<w$}  reason: {}", "", shown(reason));
         }
     }
+    print_out(&out, "the library's listing")?;
     Ok(EXIT_OK)
 }

@@ -9,6 +9,10 @@ use crate::common::EXIT_INFEASIBLE;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
+/// The flags of the task-space mode that ask for less work.
+pub const LESS_WORK: &str =
+    "a smaller --segments or --split-depth, a larger --split-tolerance, no --simulate";
+
 /// A running budget; the phase under way, or `None` once disarmed.
 pub struct Budget {
     phase: Arc<Mutex<Option<&'static str>>>,
@@ -17,7 +21,8 @@ pub struct Budget {
 impl Budget {
     /// Starts the watchdog: after `seconds`, unless disarmed, it prints why on stderr and ends
     /// the process with exit code 3 (the motion is not proven feasible, so it must not start).
-    pub fn start(seconds: f64) -> Budget {
+    /// `less_work` names the flags that ask for less work, for the message.
+    pub fn start(seconds: f64, less_work: &'static str) -> Budget {
         let phase = Arc::new(Mutex::new(Some("checking the motion")));
         let watched = Arc::clone(&phase);
         let spawned = std::thread::Builder::new()
@@ -31,8 +36,7 @@ impl Budget {
                     let _ = writeln!(
                         std::io::stderr(),
                         "deform: error: --max-time {seconds} s reached while {what}, so no report is printed and \
-                         the motion is not proven feasible; raise --max-time, or ask for less work (a smaller \
-                         --segments or --split-depth, a larger --split-tolerance, no --simulate)"
+                         the motion is not proven feasible; raise --max-time, or ask for less work ({less_work})"
                     );
                     std::process::exit(EXIT_INFEASIBLE);
                 }

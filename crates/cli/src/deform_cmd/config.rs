@@ -3,7 +3,7 @@
 //! millisecond with one line naming the flag.
 
 use super::args::{BoundArg, DeformArgs};
-use crate::common::{CliError, parse_number, parse_numbers, refuse_same_file};
+use crate::common::{CliError, parse_number, parse_numbers, refuse_same_file, shown};
 use ::bake::output::ensure_writable;
 use deform::{BoundKind, Gains, Settings};
 use library::BoundaryState;
@@ -82,6 +82,18 @@ pub struct DeformConfig {
     pub max_time: f64,
     /// The fallbacks to try when the check fails (--fallbacks, --allow-retime).
     pub fallbacks: deform::FallbackPlan,
+}
+
+/// `--max-time`: seconds in (0, [`MAX_MAX_TIME`]] (both modes).
+pub fn parse_max_time(text: &str) -> Result<f64, CliError> {
+    let max_time = parse_number("--max-time", text)?;
+    if !(max_time > 0.0 && max_time <= MAX_MAX_TIME) {
+        return Err(CliError::input(format!(
+            "--max-time {}: the budget must lie in (0, {MAX_MAX_TIME}] s; give e.g. --max-time 120",
+            shown(text)
+        )));
+    }
+    Ok(max_time)
 }
 
 /// Three gains, each finite and > 0.
@@ -252,13 +264,7 @@ impl DeformConfig {
             .refine_budget(refine_budget);
         let fallbacks = deform::FallbackPlan::from_cli(a.fallbacks.as_deref(), a.allow_retime)
             .map_err(|e| CliError::input(format!("--fallbacks: {e}")))?;
-        let max_time = parse_number("--max-time", &a.max_time)?;
-        if !(max_time > 0.0 && max_time <= MAX_MAX_TIME) {
-            return Err(CliError::input(format!(
-                "--max-time {}: the budget must lie in (0, {MAX_MAX_TIME}] s; give e.g. --max-time 120",
-                a.max_time
-            )));
-        }
+        let max_time = parse_max_time(&a.max_time)?;
         Ok(Self {
             max_time,
             fallbacks,

@@ -45,7 +45,7 @@ Exit codes:
   1  internal error; the report could not be written
   2  bad input: flags, robot file, library file, a goal of the wrong size, not finite or
      outside the joint limits (one line on stderr naming the problem and the fix)
-  3  infeasible (in fact, or undecided within the refinement budget)";
+  3  infeasible (in fact, or undecided within the refinement budget), or --max-time reached";
 
 /// The flags of `deform` on a joint-space library.
 #[derive(Debug, Parser)]
@@ -109,6 +109,16 @@ pub struct JointDeformArgs {
     /// wrong, a bug to report).
     #[arg(long)]
     pub simulate: bool,
+    /// Wall-clock budget of the query in seconds (selection, IK, check, --simulate; not the
+    /// writing of the report): past it, deform stops with one line and exit 3, the motion not
+    /// proven feasible.
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value = "120",
+        allow_hyphen_values = true
+    )]
+    pub max_time: String,
 }
 
 /// Whether the raw arguments name a joint-space library (`--library X` or `--library=X`, X
@@ -491,6 +501,7 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
                 e.to_string().replace('\n', " ")
             ))
         })?;
+    let max_time = super::config::parse_max_time(&args.max_time)?;
     let n = chain.dof();
     let mut goal = JointGoal::default();
     if let Some(t) = &args.time {
@@ -543,6 +554,10 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
         .as_deref()
         .map(|t| six("--goal-twist", t))
         .transpose()?;
+    // flags that each pass their range can still combine into hours of work (K = 65536 with
+    // --simulate runs n K closed loops): the watchdog ends such a run with one line
+    let watchdog =
+        super::budget::Budget::start(max_time, "a smaller --segments or --refine-budget, no --simulate");
     let sel = select(
         &lib,
         n,
@@ -566,6 +581,7 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
         .check(&stored, &goal)
         .map_err(|e| super::query::deform_error(e, &entry.name))?;
     let simulated = if args.simulate {
+        watchdog.enter("simulating the motion (--simulate)");
         let d =
             deform::joint_retarget(&stored, &goal).map_err(|e| super::query::deform_error(e, &entry.name))?;
         Some(campaign::joint::simulate_check(
@@ -577,6 +593,7 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
     } else {
         None
     };
+    watchdog.disarm();
     let code = if report.feasible { EXIT_OK } else { EXIT_INFEASIBLE };
     let lost = if report.feasible {
         "the report (verdict: feasible)"

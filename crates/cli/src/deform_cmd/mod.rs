@@ -38,7 +38,7 @@ const HINT_BUDGET_FACTOR: u32 = 8;
 /// Runs `deform` and returns its exit code.
 pub fn run(args: &DeformArgs) -> Result<i32, CliError> {
     let cfg = DeformConfig::from_args(args)?;
-    let budget = budget::Budget::start(cfg.max_time);
+    let budget = budget::Budget::start(cfg.max_time, budget::LESS_WORK);
     // The session selects, deforms and checks, and when the check fails runs the paper's
     // remedies (then retiming when allowed) and re-checks the accepted parameters, so every
     // output below shows the motion that may be started.

@@ -360,10 +360,19 @@ fn refuse_overflow(report: &Report, time_scale: f64) -> Result<(), CliError> {
     });
     match bad {
         None => Ok(()),
-        Some(i) => Err(CliError::input(format!(
-            "the bounds overflow (not finite on grid interval {i}) at the time scale r = tf/t_h = {time_scale:e}: \
-             the motion is too fast to bound in floating point, so there is no verdict; give a longer --time"
-        ))),
+        Some(i) => {
+            // r >> 1 overflows through r^2 and beyond; r << 1 through 1/r (a motion time so
+            // long that its own grid loses precision)
+            let (how, fix) = if time_scale >= 1.0 {
+                ("fast", "longer")
+            } else {
+                ("slow", "shorter")
+            };
+            Err(CliError::input(format!(
+                "the bounds overflow (not finite on grid interval {i}) at the time scale r = tf/t_h = {time_scale:e}: \
+                 the motion is too {how} to bound in floating point, so there is no verdict; give a {fix} --time"
+            )))
+        }
     }
 }
 

@@ -42,6 +42,20 @@ pub fn to_bytes(lib: &JointLibrary) -> Vec<u8> {
     out
 }
 
+/// Repairs the header of a joint-space library after its body was changed: the body's length
+/// and checksum are set to what follows the header, so that a decoder sees the body (for
+/// fuzzing and for tests that forge a library with a valid checksum). Bytes that do not start
+/// with the magic, or are shorter than the header, are returned unchanged.
+pub fn reseal(bytes: &[u8]) -> Vec<u8> {
+    let mut out = bytes.to_vec();
+    if is_joint_library(bytes) && bytes.len() >= HEADER {
+        let body = &bytes[HEADER..];
+        out[12..20].copy_from_slice(&(body.len() as u64).to_le_bytes());
+        out[20..52].copy_from_slice(blake3::hash(body).as_bytes());
+    }
+    out
+}
+
 /// Decodes and verifies a joint-space library; `path` names the file in errors.
 pub fn from_bytes(bytes: &[u8], path: &str) -> Result<JointLibrary, LibraryError> {
     let p = || path.to_string();
@@ -75,7 +89,7 @@ pub fn from_bytes(bytes: &[u8], path: &str) -> Result<JointLibrary, LibraryError
     if len > MAX_PAYLOAD as u64 || have < len {
         return Err(LibraryError::Truncated {
             path: p(),
-            expected: HEADER as u64 + len,
+            expected: (HEADER as u64).saturating_add(len),
             found: bytes.len() as u64,
         });
     }
@@ -118,8 +132,56 @@ pub fn read(path: &Path) -> Result<JointLibrary, LibraryError> {
         source,
     };
     super::regular_file(path).map_err(read_err)?;
-    let bytes = std::fs::read(path).map_err(read_err)?;
+    // The header first: its length field and the file's size must agree before the body is
+    // read, so a huge file behind these magic bytes is refused without reading it.
+    use std::io::Read;
+    let mut file = std::fs::File::open(path).map_err(read_err)?;
+    let size = file.metadata().map_err(read_err)?.len();
+    let mut head = [0u8; HEADER];
+    let got = read_up_to(&mut file, &mut head).map_err(read_err)?;
+    if got < HEADER {
+        return from_bytes(&head[..got], &path.display().to_string());
+    }
+    let len = u64::from_le_bytes(head[12..20].try_into().expect("8 bytes"));
+    if is_joint_library(&head) && (len > MAX_PAYLOAD as u64 || size != (HEADER as u64).saturating_add(len)) {
+        // what from_bytes would say of the whole file, from its size alone
+        let p = path.display().to_string();
+        let expected = (HEADER as u64).saturating_add(len);
+        return Err(if size < expected || len > MAX_PAYLOAD as u64 {
+            LibraryError::Truncated {
+                path: p,
+                expected,
+                found: size,
+            }
+        } else {
+            LibraryError::Trailing {
+                path: p,
+                extra: size - expected,
+            }
+        });
+    }
+    let mut bytes = Vec::with_capacity(size.min(HEADER as u64 + MAX_PAYLOAD as u64) as usize);
+    bytes.extend_from_slice(&head);
+    // at most the declared body (and one byte more, so that growth since stat() is seen)
+    file.take(len.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(read_err)?;
     from_bytes(&bytes, &path.display().to_string())
+}
+
+/// Reads until `buf` is full or the file ends; the number of bytes read.
+fn read_up_to(file: &mut std::fs::File, buf: &mut [u8]) -> std::io::Result<usize> {
+    use std::io::Read;
+    let mut got = 0;
+    while got < buf.len() {
+        match file.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(k) => got += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(got)
 }
 
 /// Reads a joint-space library and checks that it was baked for the robot with `fingerprint`.
