@@ -188,7 +188,7 @@ fn flags_clap_refuses_exit_2_with_its_message() {
     let (spec, a) = (s(&t.spec), s(&t.a));
     let out = t.dir.join("o.lib");
     let o = s(&out);
-    clap_error(&[], &["required arguments were not provided"]);
+    // no argument at all: the help with the subcommands (tests/cli_conventions.rs)
     clap_error(&["--config", spec], &["--out <LIB>"]);
     clap_error(&["--out", o], &["--config <SPEC>"]);
     clap_error(

@@ -14,7 +14,8 @@ use cli::common::{CliError, default_sigpipe, exit_with, stdout_open};
 #[command(
     name = "ocp-bake",
     version,
-    about,
+    // bare `ocp-bake`: the help with its subcommands, not a missing-flag error
+    arg_required_else_help = true,
     args_conflicts_with_subcommands = true,
     subcommand_negates_reqs = true,
     after_help = "\

@@ -49,7 +49,7 @@ pub enum BoundArg {
 /// --start) in motion time --time, bounds the deformed motion on every interval of the
 /// superimposed grid and prints the bounds and the verdict.
 #[derive(Debug, Parser)]
-#[command(name = "deform", version, about, after_help = AFTER_HELP)]
+#[command(name = "deform", version, after_help = AFTER_HELP)]
 pub struct DeformArgs {
     /// Trajectory library baked by `ocp-bake` for the same robot.
     #[arg(long, value_name = "LIB", default_value = "trajectories/planar3.lib")]

@@ -1,0 +1,40 @@
+//! Issue 14 item 7, CLI conventions: `-h` of both tools prints the tool's own about text (it
+//! printed the cli crate's description), and a bare `ocp-bake` lists its subcommands.
+
+use std::process::Command;
+
+fn run(bin: &str, args: &[&str]) -> (Option<i32>, String, String) {
+    let o = Command::new(bin).args(args).output().unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn short_help_is_the_tools_own_about_text() {
+    for (bin, about) in [
+        (env!("CARGO_BIN_EXE_ocp-bake"), "Bake optimal trajectories"),
+        (env!("CARGO_BIN_EXE_deform"), "Deform a stored optimal trajectory"),
+    ] {
+        for flag in ["-h", "--help"] {
+            let (code, out, _) = run(bin, &[flag]);
+            assert_eq!(code, Some(0));
+            assert!(out.starts_with(about), "{bin} {flag}: {out}");
+            assert!(!out.contains("The two binaries"), "{bin} {flag}: {out}");
+        }
+    }
+}
+
+#[test]
+fn bare_ocp_bake_lists_its_subcommands() {
+    let (code, out, err) = run(env!("CARGO_BIN_EXE_ocp-bake"), &[]);
+    // clap prints the help on stderr and exits 2, like any usage error
+    assert_eq!(code, Some(2), "{out}{err}");
+    let text = format!("{out}{err}");
+    for sub in ["robot", "merge", "info", "check", "plot"] {
+        assert!(text.contains(&format!("  {sub} ")), "{sub}: {text}");
+    }
+    assert!(text.contains("--config"), "{text}");
+}
