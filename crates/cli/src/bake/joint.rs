@@ -19,7 +19,8 @@ use library::{EntryStatus, JointEntry, JointLibrary};
 use serde_json::json;
 use std::time::Instant;
 
-fn hex(bytes: &[u8]) -> String {
+/// Lower-case hex of `bytes` (fingerprints and hashes in listings).
+pub(super) fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 

@@ -28,6 +28,7 @@ Examples:
   ocp-bake info trajectories/planar3.lib --json
   ocp-bake check trajectories/planar3.lib --config configs/library.toml --sample 4
   ocp-bake plot trajectories/paper.lib --entry paper -o paper.svg
+  ocp-bake export trajectories/panda.lib --entry 0 --format csv -o reach.csv
 
 Exit codes:
   0  success
@@ -58,6 +59,8 @@ enum Command {
     Check(bake::check::CheckArgs),
     /// Draw an entry as SVG: the tip's path with the arm at several instants, and its torques.
     Plot(bake::plot::PlotArgs),
+    /// Write entries (problem, status, nodes: times, states, torques) as JSON or CSV for other tools.
+    Export(bake::export::ExportArgs),
 }
 
 fn main() {
@@ -77,6 +80,7 @@ fn main() {
         Some(Command::Info(a)) => bake::info::run(a),
         Some(Command::Check(a)) => bake::check::run(a),
         Some(Command::Plot(a)) => bake::plot::run(a),
+        Some(Command::Export(a)) => bake::export::run(a),
         None => bake::run::run(&cli.bake),
     };
     exit_with("ocp-bake", result)
