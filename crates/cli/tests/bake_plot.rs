@@ -47,8 +47,12 @@ fn plot_of_the_paper_entry_has_the_path_the_arm_and_the_torques() {
         "joint 3: torque",
         "node torques u_j of the NLP",
         "inverse dynamics of the position Hermite",
-        "+-tau_max,1 = 35.000 N m (off the scale)",
+        // the limit is always on the scale (issue 14 item 8), the peak's share in the caption
+        "+-tau_max,1 = 35.000 N m",
         "+-tau_max,3 = 1.500 N m",
+        "% of tau_max",
+        "joint positions (IK of the path)",
+        "q2 = 0, pi: workspace edges",
         "entry 0 `paper`: tf = 1.000 s, N = 40, effort-above-gravity",
     ] {
         assert!(text.contains(label), "`{label}` missing from the SVG");
@@ -68,6 +72,14 @@ fn plot_of_the_paper_entry_has_the_path_the_arm_and_the_torques() {
     assert!(blue.near > 1500, "{blue:?}");
     assert!(red.near > 500, "{red:?}");
     assert!(grey.near > 300, "{grey:?}");
+    // q2(t) in the position panel
+    let q2 = png_util::ink(&png, [0, 120, 160]);
+    assert!(q2.near > 300, "{q2:?}");
+    assert!(!text.contains("off the scale"), "no limit hidden off the scale");
+    assert!(
+        !text.lines().any(|l| l.trim() == "-0" || l.trim() == "-0.0"),
+        "a -0 tick"
+    );
 }
 
 #[test]

@@ -90,7 +90,13 @@ fn simulation_text_and_plot_have_the_series_of_fig_4() {
     assert!(text.len() > 20_000, "a trivial SVG ({} bytes)", text.len());
     assert!(text.starts_with("<svg"), "{}", &text[..100]);
     for label in [
-        "paper scalar bound (34) (right, log axis)",
+        // issue 14 item 8: the paper scalar on its own log panel, tau_max drawn there too, and
+        // the joint positions with the workspace's edges
+        "paper scalar bound (34) (right panel)",
+        "paper scalar (34), log axis",
+        "tau_max,1 = 35.000 N m (both panels)",
+        "joint positions of the deformed motion",
+        "q2 = 0 and pi",
         "sound bound tau_1,bound",
         "sound bound tau_2,bound",
         "sound bound tau_3,bound",
@@ -99,7 +105,7 @@ fn simulation_text_and_plot_have_the_series_of_fig_4() {
         "optimal nodes (N = ",
         "deformation knots (K = 16)",
         "simulated max |tau_2|",
-        "joint 3: torque bounds per grid interval",
+        "joint 3: sound torque bound per grid interval",
         "FEASIBLE",
     ] {
         assert!(text.contains(label), "`{label}` missing from the SVG");
@@ -130,4 +136,11 @@ fn simulation_text_and_plot_have_the_series_of_fig_4() {
         "the sound-bound series is missing from the PNG ({} blue pixels)",
         ink.near
     );
+    // the paper scalar's red on its own panel, and q2(t)
+    let red = png_util::ink(&png, [200, 40, 40]);
+    let q2 = png_util::ink(&png, [0, 120, 160]);
+    assert!(red.near > 500 && q2.near > 300, "{red:?} {q2:?}");
+    // log ticks as powers of ten, not 10000000.0 (which ran into the axis label)
+    assert!(text.lines().any(|l| l.trim() == "1e5"), "log ticks");
+    assert!(!text.contains("0000000.0"), "long log ticks");
 }

@@ -1,9 +1,10 @@
 //! `ocp-bake plot LIB --entry I -o out.svg`: one library entry as SVG. On the left the path
 //! of the tip in the plane with the arm drawn at several instants (light to dark over time);
-//! on the right one panel per joint with the torques: the optimiser's node torques u_j and the
-//! inverse dynamics of the position Hermite through the nodes (the x_o that `deform` deforms,
-//! docs/method.md §4), beside +-tau_max (or, when that is far above the torques, its value in the
-//! legend).
+//! below it the joint positions over time with the workspace's edges (q2 = 0, pi); on the right
+//! one panel per joint with the torques: the optimiser's node torques u_j and the inverse
+//! dynamics of the position Hermite through the nodes (the x_o that `deform` deforms,
+//! docs/method.md §4), between +-tau_max, always on the scale (the margin is the point), the
+//! peak's share of tau_max in the caption.
 
 use crate::common::{
     CliError, EXIT_OK, entry_index, fmt_num, load_robot, print_out, refuse_same_file, shown, write_atomic,
@@ -59,6 +60,8 @@ struct EntryFigure {
     node_tau: Vec<[f64; 3]>,
     /// Dense times and the inverse dynamics torque of the position Hermite.
     dense_t: Vec<f64>,
+    /// Joint positions at the dense times (the IK of the position Hermite).
+    dense_q: Vec<[f64; 3]>,
     dense_tau: Vec<[f64; 3]>,
     tau_max: [f64; 3],
     tf: f64,
@@ -161,6 +164,7 @@ fn figure(
         arms.push((t, arm.link_points(&q)));
     }
     let mut dense_t = Vec::with_capacity(TORQUE_SAMPLES + 1);
+    let mut dense_q = Vec::with_capacity(TORQUE_SAMPLES + 1);
     let mut dense_tau = Vec::with_capacity(TORQUE_SAMPLES + 1);
     for k in 0..=TORQUE_SAMPLES {
         let t = at(k, TORQUE_SAMPLES);
@@ -168,7 +172,11 @@ fn figure(
         let (_, tau) = arm
             .task_inverse_dynamics(&x, &xd, &xdd)
             .map_err(|err| unreachable(t, err))?;
+        let q = arm
+            .inverse_kinematics_branch(&x)
+            .map_err(|err| unreachable(t, err))?;
         dense_t.push(t);
+        dense_q.push(q);
         dense_tau.push(tau);
     }
     let p = &e.problem;
@@ -187,6 +195,7 @@ fn figure(
         node_t: traj.t.clone(),
         node_tau: traj.tau.clone(),
         dense_t,
+        dense_q,
         dense_tau,
         tau_max: arm.tau_max,
         tf,
@@ -211,6 +220,7 @@ fn draw_into(svg: &mut String, fig: &EntryFigure) -> Result<(), Box<dyn std::err
         ("sans-serif", 20).into_font().color(&BLACK),
     ))?;
     let (left, right) = rest.split_horizontally(640);
+    let (left, q_area) = left.split_vertically(600);
 
     // The plane, with equal scales on both axes so that the arm keeps its shape.
     let mut xs: Vec<f64> = fig.path.iter().map(|p| p.0).collect();
@@ -238,6 +248,8 @@ fn draw_into(svg: &mut String, fig: &EntryFigure) -> Result<(), Box<dyn std::err
         .bold_line_style(RGBColor(215, 215, 215))
         .x_desc("x (m)")
         .y_desc("y (m), gravity along -y")
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
         .draw()?;
     for (t, pts) in &fig.arms {
         let c = arm_colour(*t, fig.tf);
@@ -266,28 +278,72 @@ fn draw_into(svg: &mut String, fig: &EntryFigure) -> Result<(), Box<dyn std::err
         .position(SeriesLabelPosition::LowerLeft)
         .draw()?;
 
+    // The joint positions over time, with the workspace's edges q2 = 0 and pi (the elbow).
+    let all_q: Vec<f64> = fig.dense_q.iter().flatten().copied().collect();
+    let (q_lo, q_hi) = min_max(&all_q);
+    let (q_lo, q_hi) = (q_lo.min(0.0), q_hi.max(std::f64::consts::PI));
+    let pad = 0.08 * (q_hi - q_lo);
+    // headroom above the curves for the legend
+    let room = 0.5 * (q_hi - q_lo);
+    let mut qc = ChartBuilder::on(&q_area)
+        .caption("joint positions (IK of the path)", ("sans-serif", 16))
+        .margin(15)
+        .x_label_area_size(35)
+        .y_label_area_size(55)
+        .build_cartesian_2d(0.0..fig.tf, q_lo - pad..q_hi + room)?;
+    qc.configure_mesh()
+        .disable_x_mesh()
+        .light_line_style(RGBColor(238, 238, 238))
+        .bold_line_style(RGBColor(215, 215, 215))
+        .x_desc("t (s)")
+        .y_desc("q (rad)")
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .draw()?;
+    for edge in [0.0, std::f64::consts::PI] {
+        qc.draw_series(LineSeries::new(
+            vec![(0.0, edge), (fig.tf, edge)],
+            LIMIT.stroke_width(1),
+        ))?;
+    }
+    for (k, c) in Q_COLOURS.into_iter().enumerate() {
+        qc.draw_series(LineSeries::new(
+            fig.dense_t.iter().zip(&fig.dense_q).map(|(&t, v)| (t, v[k])),
+            c.stroke_width(2),
+        ))?
+        .label(format!("q{}", k + 1))
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    }
+    qc.draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
+        .label("q2 = 0, pi: workspace edges")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], LIMIT.stroke_width(1)));
+    qc.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(200, 200, 200))
+        .label_font(("sans-serif", 12))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()?;
+
     // One torque panel per joint, its legend beside it (a legend inside would hide the curves).
     for (j, panel) in right.split_evenly((3, 1)).iter().enumerate() {
         let (area, legend_area) = panel.split_horizontally(470);
         let lim = fig.tau_max[j];
         let values: Vec<f64> = fig.dense_tau.iter().chain(&fig.node_tau).map(|v| v[j]).collect();
         let (lo, hi) = min_max(&values);
-        let (mut lo, mut hi) = (lo.min(0.0), hi.max(0.0));
-        // the limit is drawn on the side(s) the torque takes when it is within reach of the
-        // scale; far above the torques (joint 1's 35 N m) it would flatten the profile, and
-        // the legend says so instead
-        let limit_shown = lim <= 3.0 * hi.max(-lo);
-        if limit_shown {
-            if hi > 0.0 {
-                hi = hi.max(lim);
-            }
-            if lo < 0.0 {
-                lo = lo.min(-lim);
-            }
-        }
+        // +-tau_max always on the scale: the margin to the limit is what the plot is for
+        let (lo, hi) = (lo.min(-lim), hi.max(lim));
+        let peak = values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let pad = 0.08 * (hi - lo).max(1e-9);
         let mut chart = ChartBuilder::on(&area)
-            .caption(format!("joint {}: torque", j + 1), ("sans-serif", 16))
+            .caption(
+                format!(
+                    "joint {}: torque, peak {} N m = {:.1} % of tau_max",
+                    j + 1,
+                    fmt_num(peak, 3),
+                    100.0 * peak / lim
+                ),
+                ("sans-serif", 16),
+            )
             .margin(10)
             .x_label_area_size(35)
             .y_label_area_size(60)
@@ -299,14 +355,14 @@ fn draw_into(svg: &mut String, fig: &EntryFigure) -> Result<(), Box<dyn std::err
             .bold_line_style(RGBColor(215, 215, 215))
             .x_desc("t (s)")
             .y_desc(format!("tau_{} (N m)", j + 1))
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
             .draw()?;
         for s in [1.0, -1.0] {
-            if limit_shown && (lo..=hi).contains(&(s * lim)) {
-                chart.draw_series(LineSeries::new(
-                    vec![(0.0, s * lim), (fig.tf, s * lim)],
-                    LIMIT.stroke_width(2),
-                ))?;
-            }
+            chart.draw_series(LineSeries::new(
+                vec![(0.0, s * lim), (fig.tf, s * lim)],
+                LIMIT.stroke_width(2),
+            ))?;
         }
         chart.draw_series(LineSeries::new(
             fig.dense_t.iter().zip(&fig.dense_tau).map(|(&t, v)| (t, v[j])),
@@ -328,12 +384,7 @@ fn draw_into(svg: &mut String, fig: &EntryFigure) -> Result<(), Box<dyn std::err
             ("(the x_o that deform bounds)".to_string(), WHITE, false),
             ("node torques u_j of the NLP".to_string(), NODE_TORQUE, true),
             (
-                format!(
-                    "+-tau_max,{} = {} N m{}",
-                    j + 1,
-                    fmt_num(lim, 3),
-                    if limit_shown { "" } else { " (off the scale)" }
-                ),
+                format!("+-tau_max,{} = {} N m", j + 1, fmt_num(lim, 3)),
                 LIMIT,
                 false,
             ),
@@ -350,6 +401,22 @@ fn draw_into(svg: &mut String, fig: &EntryFigure) -> Result<(), Box<dyn std::err
     }
     root.present()?;
     Ok(())
+}
+
+/// Colours of q1, q2, q3.
+const Q_COLOURS: [RGBColor; 3] = [
+    RGBColor(150, 80, 0),
+    RGBColor(0, 120, 160),
+    RGBColor(120, 40, 160),
+];
+
+/// Tick labels without a `-0.0` (plotters prints the rounding of a tiny negative as one), to
+/// the precision of the axis' range.
+fn tick(v: &f64) -> String {
+    let v = if v.abs() < 1e-9 { 0.0 } else { *v };
+    let s = format!("{v:.2}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.to_string() }
 }
 
 /// (min, max) of finite values; (0, 1) when there are none.
