@@ -82,7 +82,7 @@ struct Workspace {
 
 /// The Hermite-Simpson collocation NLP of one [`OcpProblem`] on one robot (paper (5)-(7)).
 ///
-/// Implements [`sqp::Nlp`]; see the [module documentation](self) for the variable and row
+/// Implements [`sqp::Nlp`]; see the `nlp` module documentation for the variable and row
 /// layout. Evaluations at the same point share their work through an internal cache (the
 /// solver calls objective, gradient, constraints, Jacobian and Hessian at each iterate).
 #[derive(Debug)]

@@ -108,7 +108,7 @@ pub struct Settings {
     /// is spent; see [`Refinement`].
     #[serde(default = "default_refine_budget")]
     pub refine_budget: u32,
-    /// Intersect the direct torque enclosure with the mean-value form ([`crate::mvf`]) where
+    /// Intersect the direct torque enclosure with the mean-value form (the private `mvf` module) where
     /// it is loose or above a limit (closed-form evaluator only).
     #[serde(default = "default_true")]
     pub mean_value: bool,

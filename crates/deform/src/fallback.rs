@@ -297,7 +297,7 @@ pub struct FallbackPlan {
     /// The retiming search.
     pub retime: RetimeSearch,
     /// Skip the gain and segment steps when the undisturbed torque already exceeds a limit
-    /// (sound; see the [module docs](self)).
+    /// (sound; see the docs of the `fallback` module).
     pub prune: bool,
     /// Instants sampled for the undisturbed torque (default 200).
     pub peak_samples: usize,
@@ -1345,7 +1345,7 @@ fn skipped(step: FallbackStep, why: String) -> StepRecord {
 }
 
 /// The check of a goal on the library entry `chosen` and, when it fails, the fallbacks of
-/// `plan` in order until one passes (paper §V, end, and (37)); see the [module docs](self).
+/// `plan` in order until one passes (paper §V, end, and (37)); see the docs of the `fallback` module.
 ///
 /// `goal` is the query as given: missing boundary states and motion time are taken from the
 /// chosen entry (time-scaled) and then held fixed for every entry and stretch, so every check

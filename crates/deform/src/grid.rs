@@ -104,7 +104,7 @@ impl Iterator for SuperimposedGrid<'_, '_> {
 
 /// The superimposed grid of Fig. 3 for K = `segments` deformation segments: every interval
 /// between consecutive points of {tau_j} (the scaled optimal nodes) united with
-/// {k t_h / K}, with near-coincident points merged ([`MERGE_TOLERANCE`]).
+/// {k t_h / K}, with near-coincident points merged (`MERGE_TOLERANCE`).
 pub fn superimposed_grid(d: &Deformed<'_>, segments: usize) -> Vec<GridInterval> {
     SuperimposedGrid::new(d, segments).collect()
 }

@@ -67,7 +67,7 @@ impl Goal {
     }
 }
 
-/// A deformed trajectory x_d = x_s + delta (see the [module docs](self)): the stored trajectory
+/// A deformed trajectory x_d = x_s + delta (see the docs of the `lte` module): the stored trajectory
 /// scaled to the motion time t_h, plus the minimum-acceleration-deviation cubic delta.
 ///
 /// Cheap to build (no allocation); borrows the stored trajectory.
@@ -108,7 +108,7 @@ fn reachable(arm: &Planar3, which: Boundary, state: &BoundaryState) -> Result<()
 
 /// Retargets `stored` to `goal` (paper §IV, docs/method.md §4): scales time to t_h, then adds the cubic
 /// delta that meets the new boundary states exactly (the LTE closed form, see the
-/// [module docs](self)).
+/// docs of the `lte` module).
 ///
 /// Errors: a non-finite goal, t_h <= 0 or not finite, a boundary pose that inverse kinematics
 /// cannot reach inside the workspace. Whether the motion *between* the boundaries stays in the

@@ -161,7 +161,7 @@ pub enum SessionError {
 }
 
 /// A robot, its open library and its workspace constants: open once, answer many
-/// [`Request`]s (see the [module docs](self)).
+/// [`Request`]s (see the docs of the `session` module).
 #[derive(Debug)]
 pub struct Session {
     arm: Planar3,

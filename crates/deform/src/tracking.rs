@@ -131,7 +131,7 @@ pub fn impulse_l1(p: f64, q: f64, kv: f64, kp: f64) -> f64 {
 }
 
 /// Per-joint amplitude gains from |w_i|_inf to the tracking quantities (see the
-/// [module docs](self)).
+/// docs of the `tracking` module).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ErrorGains {
     /// ||g||_1: |e_i|_inf <= e |w_i|_inf (1/kp for critical damping).

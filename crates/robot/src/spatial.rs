@@ -342,7 +342,7 @@ impl<T: Scalar + Copy> Transform<T> {
 }
 
 /// A rigid-body spatial inertia about a frame's origin: mass m, first moment h = m c and
-/// rotational inertia about the origin Ibar = I_c + m [c]x [c]x^T (RBDA (2.62)-(2.63)).
+/// rotational inertia about the origin `Ibar = I_c + m [c]x [c]x^T` (RBDA (2.62)-(2.63)).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Inertia<T> {
     /// Mass m.

@@ -12,7 +12,7 @@ impl<R: Clone + AsRef<[f64]> + AsMut<[f64]>> Row for R {}
 
 /// Per grid interval and joint, the largest simulated |tau_i| over a group of disturbance
 /// models, measured on half-open intervals ([`crate::interval_maxima`],
-/// [`crate::joint_interval_maxima`]), with the model that reached it; and the largest maximum
+/// [`crate::joint_space::joint_interval_maxima`]), with the model that reached it; and the largest maximum
 /// plus interpolation slack, with its slack and model. Rows are `[f64; 3]` (planar3, the
 /// default) or `Vec<f64>` of n joints ([`IntervalMaxima::with_dof`]).
 ///

@@ -1,5 +1,5 @@
 //! `ocp-bake check LIB --config SPEC [--sample K]`: re-solve entries and fail on drift
-//! ([`bake::check`](::bake::check)). This is how CI guards the committed libraries against
+//! ([`bake::check`](mod@bake::check)). This is how CI guards the committed libraries against
 //! changes of the solver, the model or the spec that were not followed by a re-bake.
 
 use super::interrupt::Interrupt;

@@ -1,5 +1,5 @@
 //! `ocp-bake merge A.lib B.lib ... -o ALL.lib`: join shards of one bake
-//! ([`bake::merge_files`](::bake::merge_files)).
+//! ([`bake::merge_files`]).
 
 use crate::common::{CliError, EXIT_OK, print_out, refuse_same_file};
 use ::bake::joint::merge_joint_files;

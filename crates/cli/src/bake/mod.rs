@@ -2,7 +2,7 @@
 //! sharded), merge shards, list a library, check a library against its spec, draw an entry, and
 //! export entries as JSON or CSV.
 //!
-//! The work is the [`bake`](::bake) crate's; these modules hold the flags, the signal handler
+//! The work is the [`bake`] crate's; these modules hold the flags, the signal handler
 //! ([`interrupt`]), the progress bar, the tables and the plot.
 
 pub mod check;

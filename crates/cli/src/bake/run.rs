@@ -24,6 +24,8 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 /// Flags of a bake (`ocp-bake --config SPEC --out LIB`).
+// the flags' docs are clap's help text, where `[defaults]` names a TOML table, not a link
+#[allow(rustdoc::broken_intra_doc_links)]
 #[derive(Debug, Args)]
 pub struct BakeArgs {
     /// Bake spec (TOML): robot file, solver settings, [defaults], [[problem]] and [[grid]]
@@ -72,6 +74,7 @@ pub struct BakeArgs {
 }
 
 /// Per-entry solver limits, shared by a bake and `check`.
+#[allow(rustdoc::broken_intra_doc_links)] // help text: `[solver]` is a TOML table
 #[derive(Debug, Clone, Default, Args)]
 pub struct SolverLimits {
     /// SQP iteration limit per entry [default: the spec's [solver] max_iter, else 200]. It is

@@ -61,7 +61,7 @@ pub struct JointSettings {
     pub refine_budget: u32,
     /// Bisection depth of the position and velocity limit proofs.
     pub limit_depth: u32,
-    /// Intersect a torque enclosure with its mean-value form ([`super::mvf`]) where the
+    /// Intersect a torque enclosure with its mean-value form (the private `mvf` module) where the
     /// plain enclosure reaches `mean_value_band` x tau_max on some joint.
     pub mean_value: bool,
     /// Fraction of a joint's limit from which the mean-value form is applied (0: always;
@@ -194,7 +194,7 @@ pub struct JointIntervalReport {
     /// Upper ends (N m).
     pub torque_hi: Vec<f64>,
     /// The paper's scalar (34) on this interval with the constants of (35) bounded over the
-    /// interval's boxes ([`super`] module docs); `None` when they cannot be bounded.
+    /// interval's boxes (the `joint_space` module docs); `None` when they cannot be bounded.
     pub torque_paper: Option<f64>,
     /// Interval evaluations of the torque spent on this interval.
     pub evaluations: u32,

@@ -51,7 +51,7 @@ impl JointGoal {
 }
 
 /// A deformed joint-space trajectory q_d = q_o(t tf / t_h) + D(t) (see the
-/// [module docs](self)). Borrows the stored trajectory.
+/// docs of the `joint_space::lte` module). Borrows the stored trajectory.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointDeformed<'a> {
     pub(crate) stored: &'a JointStored,

@@ -1,6 +1,6 @@
 //! The joint-space library file: `MAGIC_JOINT` (8 bytes), the format version (u32 LE), the
 //! body's length (u64 LE) and BLAKE3 checksum (32 bytes), then the body, the bincode of the
-//! [`JointLibrary`]. A joint-space library is small (tens of entries of 41 nodes x n joints),
+//! [`JointLibrary`](crate::JointLibrary). A joint-space library is small (tens of entries of 41 nodes x n joints),
 //! so it is read whole; a damaged byte anywhere fails the checksum.
 
 use super::{LibraryError, MAX_PAYLOAD, decode_section, encode, write_atomic};

@@ -217,7 +217,7 @@ impl<T: Scalar + Copy> Data<T> {
         }
     }
 
-    /// M[r][c] after [`crba`].
+    /// `M[r][c]` after [`crba`].
     pub fn m_at(&self, r: usize, c: usize) -> T {
         self.m[r * self.tau.len() + c]
     }

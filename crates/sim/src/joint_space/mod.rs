@@ -6,7 +6,7 @@
 //!
 //! The robot is a [`Plant`]: [`ChainPlant`] (RNEA with friction for the command, ABA for the
 //! plant) for a `robot::Chain`, [`Planar3Plant`] (the closed form) for planar3. On planar3 the
-//! n-joint path reproduces [`crate::simulate`]'s records bit for bit (tests/joint_space.rs);
+//! n-joint path reproduces [`crate::simulate()`]'s records bit for bit (tests/joint_space.rs);
 //! the `[f64; 3]` API stays for the task-space pipeline that is built on it.
 
 // Index loops mirror the per-joint subscripts of the math (and of crate::disturbance).

@@ -122,7 +122,7 @@ impl Plant for ChainPlant<'_> {
 }
 
 /// planar3's closed form (the paper's arm) as a plant, computing exactly what
-/// [`crate::simulate`] computes: tau = M a + N, qddot = solve3(M, tau + tau_d - N) with M and N
+/// [`crate::simulate()`] computes: tau = M a + N, qddot = solve3(M, tau + tau_d - N) with M and N
 /// shared by the command and the plant, so the n-joint simulator reproduces planar3's records
 /// bit for bit.
 #[derive(Debug, Clone)]

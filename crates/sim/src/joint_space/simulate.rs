@@ -1,4 +1,4 @@
-//! Fixed-step RK4 of the closed loop on n joints (the integrator of [`crate::simulate`], line
+//! Fixed-step RK4 of the closed loop on n joints (the integrator of [`crate::simulate()`], line
 //! for line), its record and the per-interval torque maxima.
 
 use super::disturbance::{JointDisturbance, JointDisturbanceSet, JointSimSetup, JointStepState};
@@ -182,9 +182,9 @@ fn axpy(out: &mut [f64], a: &[f64], s: f64, b: &[f64]) {
 /// Simulates computed torque + PD on the measured state (docs/method.md §2) for any plant:
 /// tau = M(q)(qddot_d + kv edot + kp e) + C qdot + G + F, the plant
 /// qddot = FD(q, qdot, tau + tau_d), over [0, reference.duration()] with fixed-step RK4 on the
-/// error state, exactly as [`crate::simulate`] (see there for the step rule and why the error
+/// error state, exactly as [`crate::simulate()`] (see there for the step rule and why the error
 /// state is integrated). `dt` must be positive and at most [`JOINT_MAX_STEP`]; planar3 keeps
-/// its own [`MAX_STEP`] through [`crate::simulate`]. Nothing allocates inside the step loop:
+/// its own [`MAX_STEP`] through [`crate::simulate()`]. Nothing allocates inside the step loop:
 /// the record is reserved up front and every stage buffer is allocated once.
 pub fn simulate_joint(
     plant: &mut dyn Plant,
@@ -197,7 +197,7 @@ pub fn simulate_joint(
 }
 
 /// [`simulate_joint`] with another step ceiling (planar3's [`MAX_STEP`] for the bit-identity
-/// test against [`crate::simulate`]).
+/// test against [`crate::simulate()`]).
 pub fn simulate_joint_with_max(
     plant: &mut dyn Plant,
     reference: &dyn JointReference,
