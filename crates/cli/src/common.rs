@@ -172,6 +172,17 @@ pub fn fmt_num(v: f64, prec: usize) -> String {
     }
 }
 
+/// Formats a number a user gave as short as it reads back (`1.2`, `0.0001`), switching to
+/// scientific form when it is huge or tiny (`1e300`, not 301 digits).
+pub fn fmt_given(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || (1e-4..1e6).contains(&a) || !v.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// Parses one finite number, e.g. `--time 1.0`; NaN and infinities are refused by name.
 pub fn parse_number(flag: &str, text: &str) -> Result<f64, CliError> {
     let t = text.trim();

@@ -11,6 +11,9 @@ use robot::chain::{self, Chain, Data};
 use serde_json::json;
 use std::path::PathBuf;
 
+/// The version of `ocp-bake robot --json`'s layout (bumped when a field changes meaning or goes).
+pub const ROBOT_SCHEMA_VERSION: u32 = 1;
+
 /// Flags of `ocp-bake robot`.
 #[derive(Debug, Args)]
 pub struct RobotArgs {
@@ -74,6 +77,8 @@ pub fn run(args: &RobotArgs) -> Result<i32, CliError> {
     });
     if args.json {
         let mut doc = json!({
+            "schema_version": ROBOT_SCHEMA_VERSION,
+            "kind": "planar3",
             "robot": arm.name,
             "length": arm.length, "mass": arm.mass, "com": arm.com, "inertia": arm.inertia,
             "viscous": arm.viscous, "coulomb": arm.coulomb, "armature": arm.armature,
@@ -252,6 +257,8 @@ fn run_chain(args: &RobotArgs) -> Result<i32, CliError> {
             })
             .collect();
         let mut doc = json!({
+            "schema_version": ROBOT_SCHEMA_VERSION,
+            "kind": "chain",
             "robot": m.name,
             "urdf": file.urdf_path.display().to_string(),
             "base": m.base_link, "tip": m.tip_link,

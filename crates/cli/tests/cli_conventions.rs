@@ -38,3 +38,36 @@ fn bare_ocp_bake_lists_its_subcommands() {
     }
     assert!(text.contains("--config"), "{text}");
 }
+
+/// Numbers a user gave are printed with sensible precision: a huge `--time` or `--d-bar` on a
+/// joint-space library printed 300-digit times and a 301-digit d_bar in the table.
+#[test]
+fn huge_numbers_are_printed_in_scientific_form() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    for extra in [["--time", "1e300"], ["--d-bar", "1e300"]] {
+        let o = Command::new(env!("CARGO_BIN_EXE_deform"))
+            .args([
+                "--library",
+                "trajectories/panda.lib",
+                "--robot",
+                "robots/panda.toml",
+            ])
+            .args(extra)
+            .current_dir(&root)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(3), "{text}");
+        assert!(
+            text.contains("e300") || text.contains("e299"),
+            "{extra:?}: {text}"
+        );
+        for line in text.lines() {
+            assert!(
+                line.len() < 240,
+                "{extra:?}: a {}-character line: {line}",
+                line.len()
+            );
+        }
+    }
+}

@@ -103,6 +103,15 @@ fn planar3_as_urdf_prints_the_closed_forms_numbers() {
         serde_json::from_str(&chain_out).unwrap(),
         serde_json::from_str(&closed_out).unwrap(),
     );
+    // both kinds carry the layout's version and say which kind they are (issue 14 item 6)
+    assert_eq!(
+        (&a["schema_version"], &b["schema_version"]),
+        (&Value::from(1), &Value::from(1))
+    );
+    assert_eq!(
+        (a["kind"].as_str(), b["kind"].as_str()),
+        (Some("chain"), Some("planar3"))
+    );
     let close = |x: &[f64], y: &[f64]| {
         x.iter()
             .zip(y)

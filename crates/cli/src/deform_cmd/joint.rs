@@ -12,7 +12,7 @@
 //! pose at the entry's end and the goal, and the goal joint state is the IK solution seeded
 //! at the chosen entry's end (with the minimum-norm joint velocity of --goal-twist).
 
-use crate::common::{CliError, EXIT_INFEASIBLE, EXIT_OK, print_out, shown};
+use crate::common::{CliError, EXIT_INFEASIBLE, EXIT_OK, fmt_given, fmt_num, print_out, shown};
 use clap::Parser;
 use collocation::JointState;
 use deform::{JointChecker, JointGoal, JointReport, JointSettings, JointStored, JointVerdict, LimitKind};
@@ -329,18 +329,18 @@ fn verdict_line(r: &JointReport) -> String {
             let iv = &r.intervals[interval];
             if let Some(p) = &r.refinement.in_fact {
                 format!(
-                    "verdict: INFEASIBLE in fact: the undisturbed torque of {} is {:.3} N m at t = {:.4} s, above its limit {:.3} N m",
+                    "verdict: INFEASIBLE in fact: the undisturbed torque of {} is {:.3} N m at t = {} s, above its limit {:.3} N m",
                     name(p.joint),
                     p.torque,
-                    p.t,
+                    fmt_num(p.t, 4),
                     p.tau_max
                 )
             } else {
                 format!(
-                    "verdict: INFEASIBLE (undecided within budget): the torque bound of {} on [{:.4}, {:.4}] s exceeds its limit by {:.1} % and no point value does; a larger --refine-budget may prove it",
+                    "verdict: INFEASIBLE (undecided within budget): the torque bound of {} on [{}, {}] s exceeds its limit by {:.1} % and no point value does; a larger --refine-budget may prove it",
                     name(joint),
-                    iv.t0,
-                    iv.t1,
+                    fmt_num(iv.t0, 4),
+                    fmt_num(iv.t1, 4),
                     -100.0 * r.margin
                 )
             }
@@ -358,17 +358,17 @@ fn verdict_line(r: &JointReport) -> String {
             };
             if certain {
                 format!(
-                    "verdict: INFEASIBLE in fact: the desired {what} of {} leaves its limit on [{:.4}, {:.4}] s",
+                    "verdict: INFEASIBLE in fact: the desired {what} of {} leaves its limit on [{}, {}] s",
                     name(joint),
-                    iv.t0,
-                    iv.t1
+                    fmt_num(iv.t0, 4),
+                    fmt_num(iv.t1, 4)
                 )
             } else {
                 format!(
-                    "verdict: INFEASIBLE (undecided): the {what} of {} (desired, or the robot's within the tracking bound) could not be proven within its limit on [{:.4}, {:.4}] s",
+                    "verdict: INFEASIBLE (undecided): the {what} of {} (desired, or the robot's within the tracking bound) could not be proven within its limit on [{}, {}] s",
                     name(joint),
-                    iv.t0,
-                    iv.t1
+                    fmt_num(iv.t0, 4),
+                    fmt_num(iv.t1, 4)
                 )
             }
         }
@@ -397,11 +397,11 @@ fn render(robot: &str, lib: &Path, sel: &Selection, r: &JointReport) -> String {
             .map_or(String::new(), |d| format!(", distance {d:.4}"))
     ));
     s.push_str(&format!(
-        "motion time {:.4} s, K = {}, {} grid intervals, d_bar = {} N m, {} interval evaluations\n",
-        r.motion_time,
+        "motion time {} s, K = {}, {} grid intervals, d_bar = {} N m, {} interval evaluations\n",
+        fmt_num(r.motion_time, 4),
         r.segments,
         r.intervals.len(),
-        r.d_bar,
+        fmt_given(r.d_bar),
         r.evaluations
     ));
     let w = r
@@ -418,7 +418,7 @@ fn render(robot: &str, lib: &Path, sel: &Selection, r: &JointReport) -> String {
     for (i, name) in r.joint_names.iter().enumerate() {
         let (iv, bound, margin) = match &r.binding_per_joint.get(i).copied().flatten() {
             Some(b) => (
-                format!("[{:.3}, {:.3}]", b.t0, b.t1),
+                format!("[{}, {}]", fmt_num(b.t0, 3), fmt_num(b.t1, 3)),
                 format!("{:.3}", b.bound),
                 format!("{:.1} %", 100.0 * b.relative_margin),
             ),
