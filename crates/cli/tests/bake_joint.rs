@@ -250,22 +250,30 @@ fn an_ik_failure_is_a_failed_entry_and_the_bake_goes_on() {
     );
     let (so, _) = run_ok(&["info", out.to_str().unwrap()], 0);
     assert!(so.contains("reason: IK failed"), "{so}");
-    // plot draws planar3 libraries only, and says so
+    // plot needs the chain's robot file, and refuses a failed entry by name
     let svg = d.path().join("x.svg");
-    let (_, se) = run_ok(
-        &[
-            "plot",
-            out.to_str().unwrap(),
-            "--entry",
-            "0",
-            "-o",
-            svg.to_str().unwrap(),
-        ],
-        2,
-    );
+    let plot = |robot: &str| {
+        run_ok(
+            &[
+                "plot",
+                out.to_str().unwrap(),
+                "--entry",
+                "0",
+                "--robot",
+                robot,
+                "-o",
+                svg.to_str().unwrap(),
+            ],
+            2,
+        )
+        .1
+    };
+    let se = plot(robot_file().to_str().unwrap());
     assert!(
-        se.contains("a joint-space library; `ocp-bake plot` draws planar3 libraries only"),
+        se.contains("a joint-space library needs the chain's robot file"),
         "{se}"
     );
+    let se = plot(&chain_file("planar3.toml"));
+    assert!(se.contains("cannot be drawn: it failed to solve"), "{se}");
     assert!(!svg.exists());
 }

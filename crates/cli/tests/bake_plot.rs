@@ -155,3 +155,41 @@ fn plot_refuses_what_it_cannot_draw() {
     );
     assert!(!svg.exists(), "nothing is written on a refusal");
 }
+
+/// `ocp-bake plot` on a joint-space library (issue 12): a row per joint with its position,
+/// velocity and torque between the robot file's limits, each caption naming the joint.
+#[test]
+fn plot_of_a_panda_entry_has_a_row_per_joint_between_its_limits() {
+    let d = tempfile::tempdir().unwrap();
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let svg = d.path().join("panda.svg");
+    let (so, _) = run_ok(
+        &[
+            "plot",
+            root.join("trajectories/panda.lib").to_str().unwrap(),
+            "--entry",
+            "0",
+            "--robot",
+            root.join("robots/panda.toml").to_str().unwrap(),
+            "-o",
+            svg.to_str().unwrap(),
+        ],
+        0,
+    );
+    assert!(so.contains("plot of entry 0 `around-reach/"), "{so}");
+    let text = std::fs::read_to_string(&svg).unwrap();
+    for j in 1..=7 {
+        for what in ["q in [", "qdot: peak", "tau: peak"] {
+            let label = format!("panda_joint{j}: {what}");
+            assert!(text.contains(&label), "`{label}` missing");
+        }
+    }
+    // the Panda's joint-4 limits [-3.0718, -0.0698] rad and its 87 N m torque limit's share
+    assert!(text.contains("limits [-3.072, -0.070] rad"), "joint 4's limits");
+    assert!(text.contains("% of its limit"));
+    let png = d.path().join("panda.png");
+    png_util::render_png(&svg, &png);
+    let blue = png_util::ink(&png, [30, 90, 200]);
+    let red = png_util::ink(&png, [200, 40, 40]);
+    assert!(blue.near > 3000 && red.near > 300, "{blue:?} {red:?}");
+}

@@ -13,4 +13,5 @@ pub mod interrupt;
 pub mod joint;
 pub mod merge;
 pub mod plot;
+pub mod plot_joint;
 pub mod run;

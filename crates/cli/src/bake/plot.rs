@@ -30,7 +30,8 @@ pub struct PlotArgs {
     /// Output file (SVG); written through a temporary file and a rename.
     #[arg(short = 'o', long = "out", value_name = "FILE.svg")]
     pub out: PathBuf,
-    /// Robot description file the library was baked for.
+    /// Robot description file the library was baked for (a chain's overlay, e.g.
+    /// robots/panda.toml, for a joint-space library).
     #[arg(long, default_value = "configs/planar3.toml", value_name = "FILE")]
     pub robot: PathBuf,
     /// Instants at which the arm is drawn, spread evenly over [0, tf] (ends included).
@@ -79,10 +80,7 @@ pub fn run(args: &PlotArgs) -> Result<i32, CliError> {
     super::guard::input_files(&inputs)?;
     refuse_same_file(&[("-o", &args.out)], &inputs)?;
     if library::format::joint::is_joint_library_file(&args.library) {
-        return Err(CliError::input(format!(
-            "{}: a joint-space library; `ocp-bake plot` draws planar3 libraries only (list it with `ocp-bake info`)",
-            args.library.display()
-        )));
+        return super::plot_joint::run(args);
     }
     let arm = load_robot(&args.robot)?;
     let lib = library::read_for_robot(&args.library, &arm.fingerprint(), &arm.name)
