@@ -271,3 +271,40 @@ fn a_goal_pose_is_turned_into_a_joint_goal_by_ik_and_an_unreachable_one_is_refus
         "{err}"
     );
 }
+
+/// `--plot` on a joint-space library (issue 12): a row per joint with the torque enclosure,
+/// the position box and the |qdot| bound between the robot file's limits; refusals first.
+#[test]
+fn plot_draws_a_row_per_joint_and_refuses_bad_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let lib = library(dir.path());
+    let lib = lib.to_str().unwrap();
+    let base = ["--library", lib, "--robot", "robots/panda.toml", "--goal-q", GOAL];
+    let with = |extra: &[&str]| deform(&[&base[..], extra].concat());
+    let (code, _, err) = with(&["--plot", lib]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("ending in .svg"), "{err}");
+    let same = dir.path().join("panda.svg");
+    std::fs::copy(lib, &same).unwrap();
+    let (code, _, err) = deform(&[
+        "--library",
+        same.to_str().unwrap(),
+        "--robot",
+        "robots/panda.toml",
+        "--plot",
+        same.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("is the same file as --library"), "{err}");
+    let svg = dir.path().join("fig.svg");
+    let (code, out, err) = with(&["--plot", svg.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    let text = std::fs::read_to_string(&svg).unwrap();
+    for j in 1..=7 {
+        for what in ["torque bound, peak", "position box, limits", "|qdot| bound, peak"] {
+            let label = format!("panda_joint{j}: {what}");
+            assert!(text.contains(&label), "`{label}` missing");
+        }
+    }
+    assert!(text.contains("FEASIBLE"), "the verdict in the title");
+}

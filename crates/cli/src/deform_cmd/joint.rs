@@ -109,6 +109,11 @@ pub struct JointDeformArgs {
     /// wrong, a bug to report).
     #[arg(long)]
     pub simulate: bool,
+    /// Draw the check as SVG: per joint the sound torque enclosure per grid interval between
+    /// +-tau_max (with --simulate the simulated extremes), the proven position box between
+    /// the joint limits and the |qdot| bound below v_max; written through a temporary file.
+    #[arg(long, value_name = "FILE.svg")]
+    pub plot: Option<PathBuf>,
     /// Wall-clock budget of the query in seconds (selection, IK, check, --simulate; not the
     /// writing of the report): past it, deform stops with one line and exit 3, the motion not
     /// proven feasible.
@@ -502,6 +507,18 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
             ))
         })?;
     let max_time = super::config::parse_max_time(&args.max_time)?;
+    if let Some(plot) = &args.plot {
+        if plot.extension().and_then(|e| e.to_str()) != Some("svg") {
+            return Err(CliError::input(format!(
+                "--plot {}: plots are written as SVG; give a file name ending in .svg",
+                shown(&plot.display().to_string())
+            )));
+        }
+        crate::common::refuse_same_file(
+            &[("--plot", plot)],
+            &[("--library", &args.library), ("--robot", &args.robot)],
+        )?;
+    }
     let n = chain.dof();
     let mut goal = JointGoal::default();
     if let Some(t) = &args.time {
@@ -594,6 +611,24 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
         None
     };
     watchdog.disarm();
+    if let Some(plot) = &args.plot {
+        let limits: Vec<(f64, f64, f64)> = chain
+            .model
+            .joints
+            .iter()
+            .map(|j| (j.q_min, j.q_max, j.v_max))
+            .collect();
+        let title = format!(
+            "deform: {} entry `{}`\nt_h = {} s, d_bar = {} N m, K = {}: {}",
+            shown(&chain.model.name),
+            shown(&sel.entry),
+            fmt_num(report.motion_time, 3),
+            fmt_given(report.d_bar),
+            report.segments,
+            verdict_line(&report).trim_start_matches("verdict: ")
+        );
+        super::plot_joint::draw(plot, &title, &report, &limits, simulated.as_ref().map(|(c, _)| c))?;
+    }
     let code = if report.feasible { EXIT_OK } else { EXIT_INFEASIBLE };
     let lost = if report.feasible {
         "the report (verdict: feasible)"

@@ -17,6 +17,7 @@ pub mod emit;
 pub mod joint;
 pub mod json;
 pub mod plot;
+pub mod plot_joint;
 pub mod query;
 pub mod simulate;
 pub mod text;
