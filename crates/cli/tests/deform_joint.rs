@@ -308,3 +308,100 @@ fn plot_draws_a_row_per_joint_and_refuses_bad_outputs() {
     }
     assert!(text.contains("FEASIBLE"), "the verdict in the title");
 }
+
+/// `--emit` on a joint-space library (issues 12, 14): CSV, JSON and ROS JointTrajectory YAML
+/// with the guarantee's conditions; the YAML read back by a YAML parser equals the JSON's
+/// samples; an unproven motion is written only with --force, and then says so.
+#[test]
+fn emit_writes_csv_json_and_ros_yaml_with_the_guarantees_conditions() {
+    use yaml_rust2::YamlLoader;
+    let dir = tempfile::tempdir().unwrap();
+    let lib = library(dir.path());
+    let lib = lib.to_str().unwrap();
+    let base = ["--library", lib, "--robot", "robots/panda.toml", "--goal-q", GOAL];
+    let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let (json_p, yaml_p, csv_p) = (path("m.json"), path("m.yaml"), path("m.csv"));
+    for p in [&json_p, &yaml_p, &csv_p] {
+        let (code, _, err) = deform(&[&base[..], &["--emit", p, "--rate", "50"]].concat());
+        assert_eq!(code, 0, "{err}");
+    }
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json_p).unwrap()).unwrap();
+    let meta = &doc["metadata"];
+    assert_eq!(meta["schema_version"], 1);
+    assert_eq!(meta["robot"], "panda");
+    assert_eq!(meta["feasible"], true);
+    assert_eq!(meta["forced"], false);
+    assert_eq!(meta["joint_names"][6], "panda_joint7");
+    assert_eq!(meta["gains"]["kp"].as_array().unwrap().len(), 7);
+    assert_eq!(meta["library_blake3"].as_str().unwrap().len(), 64);
+    assert!(meta["notes"][0].as_str().unwrap().contains("goal's velocity"));
+    let samples = doc["samples"].as_array().unwrap();
+    assert_eq!(meta["rows"].as_u64().unwrap() as usize, samples.len());
+    // the YAML: ROS's JointTrajectory shape, the same numbers as the JSON
+    let text = std::fs::read_to_string(&yaml_p).unwrap();
+    let y = &YamlLoader::load_from_str(&text).unwrap()[0];
+    assert_eq!(y["joint_names"][0].as_str(), Some("panda_joint1"));
+    let points = y["points"].as_vec().unwrap();
+    assert_eq!(points.len(), samples.len());
+    let f = |v: &yaml_rust2::Yaml| v.as_f64().unwrap();
+    for (p, s) in points.iter().zip(samples) {
+        for (key, ros) in [
+            ("q", "positions"),
+            ("qd", "velocities"),
+            ("qdd", "accelerations"),
+            ("tau", "effort"),
+        ] {
+            let a: Vec<f64> = p[ros].as_vec().unwrap().iter().map(f).collect();
+            let b: Vec<f64> = s[key]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
+            assert_eq!(a, b, "{ros}");
+        }
+        let t = s["t"].as_f64().unwrap();
+        let ns = p["time_from_start"]["sec"].as_i64().unwrap() * 1_000_000_000
+            + p["time_from_start"]["nanosec"].as_i64().unwrap();
+        assert_eq!(ns, (t * 1e9).round() as i64);
+    }
+    assert_eq!(
+        y["metadata"]["robot_fingerprint"].as_str(),
+        meta["robot_fingerprint"].as_str()
+    );
+    // the CSV: the metadata as comments, a header with the joint names, a row per sample
+    let csv = std::fs::read_to_string(&csv_p).unwrap();
+    assert!(
+        csv.contains("# schema_version: 1") && csv.contains("# verdict: "),
+        "{csv}"
+    );
+    let rows: Vec<&str> = csv.lines().filter(|l| !l.starts_with('#')).collect();
+    assert!(rows[0].starts_with("t,q_panda_joint1,") && rows[0].ends_with(",tau_panda_joint7"));
+    assert_eq!(rows.len() - 1, samples.len());
+    // not proven feasible: nothing written unless --force, and then the file says so
+    let unproven = [&base[..], &["--d-bar", "1e3"]].concat();
+    let bad = path("bad.json");
+    let (code, _, err) = deform(&[&unproven[..], &["--emit", &bad]].concat());
+    assert_eq!(code, 3);
+    assert!(
+        err.contains("not writing") && !std::path::Path::new(&bad).exists(),
+        "{err}"
+    );
+    let (code, _, err) = deform(&[&unproven[..], &["--emit", &bad, "--force"]].concat());
+    assert_eq!(code, 3, "{err}");
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&bad).unwrap()).unwrap();
+    assert_eq!(
+        (&doc["metadata"]["feasible"], &doc["metadata"]["forced"]),
+        (&false.into(), &true.into())
+    );
+    // refusals
+    let (code, _, err) = deform(&[&base[..], &["--emit", &path("m.txt")]].concat());
+    assert_eq!(code, 2);
+    assert!(err.contains(".csv, .json or .yaml"), "{err}");
+    let (code, _, err) = deform(&[&base[..], &["--emit", lib]].concat());
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("ending in .csv") || err.contains("same file"),
+        "{err}"
+    );
+}

@@ -109,6 +109,25 @@ pub struct JointDeformArgs {
     /// wrong, a bug to report).
     #[arg(long)]
     pub simulate: bool,
+    /// Write the deformed motion for a controller, by the extension: CSV (.csv), JSON (.json)
+    /// or ROS trajectory_msgs/JointTrajectory YAML (.yaml): t, q, qdot, qddot and the
+    /// feed-forward torque per joint, with the guarantee's conditions (robot and library
+    /// fingerprints, entry, gains, d_bar, K, verdict, margins) in the file. Only when the
+    /// verdict is feasible unless --force; written through a temporary file and a rename.
+    #[arg(long, value_name = "FILE")]
+    pub emit: Option<PathBuf>,
+    /// Sample rate of --emit (Hz, > 0): rows at t = k / HZ up to t_h, plus t_h itself.
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value = "100",
+        requires = "emit",
+        allow_hyphen_values = true
+    )]
+    pub rate: String,
+    /// With --emit, write the trajectory even when it is not proven feasible (the file says so).
+    #[arg(long, requires = "emit")]
+    pub force: bool,
     /// Draw the check as SVG: per joint the sound torque enclosure per grid interval between
     /// +-tau_max (with --simulate the simulated extremes), the proven position box between
     /// the joint limits and the |qdot| bound below v_max; written through a temporary file.
@@ -507,6 +526,28 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
             ))
         })?;
     let max_time = super::config::parse_max_time(&args.max_time)?;
+    let emit = match &args.emit {
+        Some(path) => {
+            let format = super::emit_joint::Format::of(path)?;
+            let rate = number("--rate", &args.rate)?;
+            if !(rate > 0.0) {
+                return Err(CliError::input(format!(
+                    "--rate {}: the sample rate must be > 0 Hz; give e.g. --rate 100",
+                    fmt_given(rate)
+                )));
+            }
+            let mut outputs: Vec<(&str, &Path)> = vec![("--emit", path)];
+            if let Some(plot) = &args.plot {
+                outputs.push(("--plot", plot));
+            }
+            crate::common::refuse_same_file(
+                &outputs,
+                &[("--library", &args.library), ("--robot", &args.robot)],
+            )?;
+            Some((path, format, rate))
+        }
+        None => None,
+    };
     if let Some(plot) = &args.plot {
         if plot.extension().and_then(|e| e.to_str()) != Some("svg") {
             return Err(CliError::input(format!(
@@ -628,6 +669,39 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
             verdict_line(&report).trim_start_matches("verdict: ")
         );
         super::plot_joint::draw(plot, &title, &report, &limits, simulated.as_ref().map(|(c, _)| c))?;
+    }
+    if let Some((path, format, rate)) = emit {
+        if report.feasible || args.force {
+            let deformed = deform::joint_retarget(&stored, &goal)
+                .map_err(|e| super::query::deform_error(e, &entry.name))?;
+            let bytes = std::fs::read(&args.library).map_err(|e| {
+                CliError::input(format!(
+                    "--library {}: cannot read it again to fingerprint it ({e})",
+                    shown(&args.library.display().to_string())
+                ))
+            })?;
+            let meta = super::emit_joint::Meta {
+                chain: &chain,
+                library: args.library.display().to_string(),
+                library_hash: blake3::hash(&bytes).to_hex().to_string(),
+                entry: &entry.name,
+                report: &report,
+                verdict: verdict_line(&report),
+                forced: !report.feasible,
+            };
+            super::emit_joint::write(path, format, rate, &deformed, &meta)?;
+            if !report.feasible {
+                crate::common::note(&format!(
+                    "deform: --force: wrote {} although the motion is not proven feasible; the file says so",
+                    shown(&path.display().to_string())
+                ));
+            }
+        } else {
+            crate::common::note(&format!(
+                "deform: not writing {}: the motion is not proven feasible (--force writes it anyway)",
+                shown(&path.display().to_string())
+            ));
+        }
     }
     let code = if report.feasible { EXIT_OK } else { EXIT_INFEASIBLE };
     let lost = if report.feasible {

@@ -14,6 +14,7 @@ pub mod args;
 pub mod budget;
 pub mod config;
 pub mod emit;
+pub mod emit_joint;
 pub mod joint;
 pub mod json;
 pub mod plot;
