@@ -1,5 +1,6 @@
 //! What both binaries share: exit codes, one-line errors, parsing of number lists.
 
+pub use query::{fmt_num, shown};
 use std::fmt;
 use std::path::Path;
 
@@ -46,6 +47,15 @@ impl From<bake::BakeError> for CliError {
         match e {
             bake::BakeError::Spec(m) | bake::BakeError::Input(m) => CliError::input(m),
             bake::BakeError::Internal(m) => CliError::internal(m),
+        }
+    }
+}
+
+impl From<query::QueryError> for CliError {
+    fn from(e: query::QueryError) -> Self {
+        match e.kind {
+            query::ErrorKind::Input => CliError::input(e.message),
+            query::ErrorKind::Internal => CliError::internal(e.message),
         }
     }
 }
@@ -158,18 +168,7 @@ pub fn parse_numbers<const N: usize>(flag: &str, text: &str) -> Result<[f64; N],
 
 /// Loads and validates a robot file.
 pub fn load_robot(path: &Path) -> Result<robot::Planar3, CliError> {
-    let spec = robot::RobotSpec::from_file(path).map_err(|e| CliError::input(e.to_string()))?;
-    Ok(robot::Planar3::from_spec(&spec))
-}
-
-/// Formats a number for tables: fixed with `prec` decimals, or scientific when tiny or huge.
-pub fn fmt_num(v: f64, prec: usize) -> String {
-    let a = v.abs();
-    if v != 0.0 && (a < 10f64.powi(-(prec as i32)) || a >= 1e6) {
-        format!("{v:.prec$e}")
-    } else {
-        format!("{v:.prec$}")
-    }
+    Ok(query::load_robot(path)?)
 }
 
 /// Parses one finite number, e.g. `--time 1.0`; NaN and infinities are refused by name.
@@ -222,29 +221,7 @@ pub fn write_atomic_with(
     result
 }
 
-/// The index of the library entry that `text` names among `names` (in library order): a
-/// name first, then an index in the order `ocp-bake info` lists; an error names the range
-/// and where the names are listed.
-pub fn entry_index(names: &[&str], text: &str, path: &str) -> Result<usize, CliError> {
-    if let Some(i) = names.iter().position(|&n| n == text) {
-        return Ok(i);
-    }
-    match text.trim().parse::<usize>() {
-        Ok(i) if i < names.len() => Ok(i),
-        Ok(i) if names.is_empty() => Err(CliError::input(format!(
-            "--entry {i}: the library {path} has no entries; bake one with ocp-bake"
-        ))),
-        Ok(i) => Err(CliError::input(format!(
-            "--entry {i}: the library has {} entries (indices 0..={}); pick an index or a name from \
-             `ocp-bake info {path}`",
-            names.len(),
-            names.len() - 1
-        ))),
-        Err(_) => Err(CliError::input(format!(
-            "--entry {text}: no entry has this name; pick one from `ocp-bake info {path}`"
-        ))),
-    }
-}
+pub use query::entry_index;
 
 /// Whether two paths name the same file: the same canonical path, or (where both exist) the
 /// same device and inode, so symlinks, `..` detours and hard links are all caught. A path that
@@ -293,21 +270,6 @@ pub fn refuse_same_file(outputs: &[(&str, &Path)], inputs: &[(&str, &Path)]) -> 
         }
     }
     Ok(())
-}
-
-/// A name from a file or a flag as a terminal line shows it: control characters (newlines,
-/// ANSI escapes, NUL) and the backslash escaped as in Rust (`\n`, `\u{1b}`, `\\`), every other
-/// character as it is, so a crafted name can neither forge lines nor drive the terminal.
-pub fn shown(name: &str) -> String {
-    let mut s = String::with_capacity(name.len());
-    for c in name.chars() {
-        if c.is_control() || c == '\\' {
-            s.extend(c.escape_debug());
-        } else {
-            s.push(c);
-        }
-    }
-    s
 }
 
 /// Whether stdout was open when the process started. The Rust runtime reopens a closed

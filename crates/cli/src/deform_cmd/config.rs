@@ -14,8 +14,7 @@ pub const MAX_SEGMENTS: usize = 1 << 16;
 /// Largest `--split-depth`: 2^8 evaluations per grid interval keep a query well under a
 /// second at the default K.
 pub const MAX_SPLIT_DEPTH: u32 = 8;
-/// Largest number of rows --emit writes (a guard against a mistyped --rate filling the disk).
-pub const MAX_EMIT_ROWS: f64 = 10_000_000.0;
+pub use query::MAX_EMIT_ROWS;
 
 /// Largest `--max-time` (s): a week, far beyond any query, and well inside `Duration`.
 pub const MAX_MAX_TIME: f64 = 604_800.0;

@@ -1,36 +1,26 @@
-//! `--json`: one document with the header fields and the deform crate's [`deform::Report`]
-//! flattened beside them (schema: README.md, section "`deform --json`: the document").
+//! `--json`: [`query::Document`], the header fields and the deform crate's [`deform::Report`]
+//! flattened beside them, with the CLI's outputs (schema: README.md, section "`deform --json`: the document").
 
 use super::config::DeformConfig;
 use super::emit::Emitted;
-use super::query::{Header, Query};
+use super::query::Query;
 use super::simulate::Simulation;
 use crate::common::CliError;
-use deform::Report;
 use serde::Serialize;
 use serde_json::json;
 
-/// Version of the document's layout; bumped on any incompatible change.
-pub const SCHEMA_VERSION: u32 = 1;
+pub use query::SCHEMA_VERSION;
 
-/// The document: header objects, the report's fields at the top level, the optional parts.
+/// The parts only the CLI produces, flattened into [`query::Document`] between the exit code
+/// and the fallbacks' record.
 #[derive(Serialize)]
-struct Document<'a> {
-    schema_version: u32,
-    #[serde(flatten)]
-    header: &'a Header,
-    #[serde(flatten)]
-    report: &'a Report,
-    verdict_line: String,
-    exit_code: i32,
+struct Outputs<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     simulation: Option<serde_json::Value>,
     #[serde(skip_serializing_if = "Option::is_none")]
     emit: Option<&'a Emitted>,
     #[serde(skip_serializing_if = "Option::is_none")]
     plot: Option<String>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    fallback: Option<&'a deform::FallbackOutcome>,
 }
 
 /// The pretty-printed document.
@@ -49,18 +39,12 @@ pub fn document(
         (None, Some(why)) => Some(json!({ "skipped": why })),
         (None, None) => None,
     };
-    let doc = Document {
-        schema_version: SCHEMA_VERSION,
-        header: &q.header,
-        report: q.report(),
-        verdict_line: super::text::verdict_line(q.report(), &q.header),
-        exit_code,
+    let outputs = Outputs {
         simulation,
         emit: emitted,
         plot: cfg.plot.as_ref().map(|p| p.display().to_string()),
-        fallback,
     };
-    serde_json::to_string_pretty(&doc).map_err(err)
+    Ok(query::Document::new(&q.header, q.report(), fallback, exit_code, outputs).to_json()?)
 }
 
 /// The metadata an emitted JSON trajectory carries beside its samples.

@@ -2,13 +2,9 @@
 
 use super::query::{Header, Query};
 use crate::common::{fmt_num, shown};
-use deform::{BoundKind, Report, Verdict};
+use query::joint_label as joint;
+pub use query::{kind_name, verdict_line};
 use std::fmt::Write;
-
-/// Joint label, 1-based as in the paper.
-fn joint(i: usize) -> String {
-    format!("joint {}", i + 1)
-}
 
 /// A state component with 4 decimals; rounding residue such as 1e-19 (a solver's zero)
 /// prints as 0.0000, never as -0.0000.
@@ -42,89 +38,6 @@ fn vec3(v: &[f64; 3], prec: usize) -> String {
         fmt_num(v[1], prec),
         fmt_num(v[2], prec)
     )
-}
-
-/// Name of a bound kind in prose.
-pub fn kind_name(k: BoundKind) -> &'static str {
-    match k {
-        BoundKind::Sound => "sound per-joint bound",
-        BoundKind::Paper => "paper scalar bound (34)",
-    }
-}
-
-/// The verdict in one line: feasible or not, why, the binding joint and interval, the margin.
-pub fn verdict_line(report: &Report, header: &Header) -> String {
-    let kind = kind_name(report.decided_by);
-    let decide = match report.decided_by {
-        BoundKind::Sound => &report.sound,
-        BoundKind::Paper => &report.paper,
-    };
-    let binding = decide.binding.map(|b| {
-        format!(
-            "{} on interval {} [{:.4}, {:.4}] s: bound {} N m of tau_max {} N m, margin {} N m ({:.1} %)",
-            joint(b.joint),
-            b.interval,
-            b.t0,
-            b.t1,
-            fmt_num(b.bound, 4),
-            fmt_num(b.tau_max, 4),
-            fmt_num(b.margin, 4),
-            100.0 * b.relative_margin
-        )
-    });
-    let binding = binding.unwrap_or_else(|| "no binding interval".into());
-    match report.verdict {
-        Verdict::Feasible => format!("verdict: FEASIBLE ({kind}); binding {binding}"),
-        Verdict::TorqueLimit { .. } => match report.refinement.in_fact {
-            Some(p) => format!(
-                "verdict: INFEASIBLE in fact: the undisturbed torque of {} reaches {} N m at t = {:.4} s \
-                 (interval {}), above tau_max {} N m; {kind}: {binding}",
-                joint(p.joint),
-                fmt_num(p.torque, 4),
-                p.t,
-                p.interval,
-                fmt_num(p.tau_max, 4)
-            ),
-            None if report.undecided() => {
-                let rf = &report.refinement;
-                let why = if rf.budget_spent {
-                    format!(
-                        "the refinement budget of {} interval evaluations was spent",
-                        rf.budget
-                    )
-                } else if rf.error_limited {
-                    "the tracking-error share of the bound exceeds the limit, which bisection in time cannot close"
-                        .to_string()
-                } else if rf.depth_reached {
-                    "the refinement reached its depth".to_string()
-                } else {
-                    "refinement is off (--refine-budget 0)".to_string()
-                };
-                format!(
-                    "verdict: INFEASIBLE (undecided within budget, {kind}): {why}; no point value above a limit was \
-                     found, the enclosure still exceeds it: {binding}"
-                )
-            }
-            None => format!("verdict: INFEASIBLE ({kind}): torque limit exceeded by {binding}"),
-        },
-        Verdict::Workspace { interval, certain } => {
-            let ir = &report.intervals[interval.min(report.intervals.len() - 1)];
-            let q2 = header.robot.q2_range;
-            format!(
-                "verdict: INFEASIBLE: q2 {} the workspace [{:.4}, {:.4}] rad on interval {interval} [{:.4}, {:.4}] s{}",
-                if certain { "leaves" } else { "is not proven inside" },
-                q2[0],
-                q2[1],
-                ir.t0,
-                ir.t1,
-                if certain {
-                    " (a point of the motion is outside)"
-                } else {
-                    " (unproven at the bisection depth)"
-                }
-            )
-        }
-    }
 }
 
 /// The header lines.
