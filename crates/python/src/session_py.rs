@@ -285,6 +285,28 @@ impl Session {
         })
     }
 
+    /// For `scripts/bench-python`: the wall time (µs) of each of `calls` calls of the Rust
+    /// `deform::Session::answer` on this session for `goal` and `time` (the defaults
+    /// otherwise), timed in Rust, so that the binding's overhead is measured against the
+    /// same query in the same process. Not part of the API.
+    #[pyo3(signature = (goal, time, calls))]
+    fn _time_answer(&self, py: Python<'_>, goal: Vec<f64>, time: f64, calls: usize) -> PyResult<Vec<f64>> {
+        let goal = state("goal", Some(goal))?.expect("given");
+        let request = Request::new(deform::Goal::to_end(goal).with_motion_time(time));
+        let session = &self.core.session;
+        py.allow_threads(|| {
+            (0..calls)
+                .map(|_| {
+                    let t = std::time::Instant::now();
+                    let a = session.answer(&request);
+                    let us = t.elapsed().as_secs_f64() * 1e6;
+                    std::hint::black_box(a).map(|_| us)
+                })
+                .collect::<Result<Vec<f64>, _>>()
+        })
+        .map_err(|e| query_err(query::session_error(e, &self.core.library_file)))
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Session(library={:?}, robot={:?})",
