@@ -94,16 +94,17 @@ def test_infeasible_is_a_report(session):
 
 
 def random_goals(n, seed):
-    """Ends around the library's entries' ends (position within 6 cm and 0.2 rad, velocity
-    within 0.3 of the stored), motion times 0.7-1.4 s; some may be unreachable, on purpose."""
+    """Ends around the library's entries' ends (position within 25 cm and 0.4 rad, velocity
+    within 0.5 of the stored), motion times 0.25-1.4 s: feasible, infeasible (too fast, the
+    fallbacks run) and refused (unreachable) queries, on purpose."""
     lib = lte_motion.Library.open(LIBRARY)
     ends = [e.problem["end"] for e in lib.entries if e.status == "solved"]
     rng = random.Random(seed)
     for _ in range(n):
         end = rng.choice(ends)
-        goal = [end[0] + rng.uniform(-0.06, 0.06), end[1] + rng.uniform(-0.06, 0.06),
-                end[2] + rng.uniform(-0.2, 0.2)] + [v + rng.uniform(-0.3, 0.3) for v in end[3:]]
-        yield dict(goal=goal, time=round(rng.uniform(0.7, 1.4), 3))
+        goal = [end[0] + rng.uniform(-0.25, 0.25), end[1] + rng.uniform(-0.25, 0.25),
+                end[2] + rng.uniform(-0.4, 0.4)] + [v + rng.uniform(-0.5, 0.5) for v in end[3:]]
+        yield dict(goal=goal, time=round(rng.uniform(0.25, 1.4), 3))
 
 
 def test_random_goals(session):
@@ -111,5 +112,5 @@ def test_random_goals(session):
     for q in random_goals(100, seed=16):
         r = assert_parity(session, **q)
         outcomes["refused" if r is None else "feasible" if r.feasible else "infeasible"] += 1
-    # a draw that exercises nothing but one branch would not test parity much
-    assert outcomes["feasible"] >= 10, outcomes
+    # a draw that exercises one branch only would not test parity much
+    assert min(outcomes.values()) >= 3, outcomes
