@@ -393,34 +393,43 @@ def library_mode(a, r):
     for e in info["entries"]:
         p = e.get("problem")
         if e.get("status") != "solved" or p is None:
-            rows.append((e["name"], e.get("objective"), None, "not solved in the library"))
+            rows.append((e["name"], e.get("objective"), None, "not solved in the library", e))
             continue
         if p.get("time_weight") is not None:
-            rows.append((e["name"], e["objective"], None, "free tf: not compared"))
+            rows.append((e["name"], e["objective"], None, "free tf: not compared", e))
             continue
         key = (p["intervals"], p["cost"])
         if key not in nlps:
             nlps[key] = Nlp(r, p["intervals"], p["cost"])
             set_solver(nlps[key], "ipopt-expand", a.tol, False)
         res = run_once(nlps[key], p["start"], p["end"], p["tf"])
-        rows.append((e["name"], e["objective"], res["objective"], res["status"] if not res["success"] else ""))
+        rows.append((e["name"], e["objective"], res["objective"], res["status"] if not res["success"] else "", e))
         print(f"{e['name']}: ours {e['objective']:.10f} ipopt {res['objective']:.10f} {res['status']}",
               file=sys.stderr)
     lines = [f"## Library `{os.path.basename(info.get('file', a.library_json))}` against IPOPT: {provenance()}", "",
              "Every solved entry's NLP by IPOPT (expand, MUMPS, tol 1e-8) from the initial guess of docs/method.md §3; relative difference "
              "(stored - IPOPT) / |IPOPT|: negative means the library's entry is better.", ""]
-    compared = [(n, o, i) for n, o, i, note in rows if i is not None and not note]
+    compared = [(n, o, i) for n, o, i, note, _ in rows if i is not None and not note]
+    opt = lambda e: e.get("optimality") or {}
+    verified = sum(1 for *_, e in rows if opt(e).get("second_order") == "local-minimum")
+    warm = sum(1 for *_, e in rows if opt(e).get("winner") not in (None, "spec"))
     worse = [x for x in compared if (x[1] - x[2]) / abs(x[2]) > a.library_tol]
     better = [x for x in compared if (x[1] - x[2]) / abs(x[2]) < -a.library_tol]
     lines.append(f"{len(compared)} compared: {len(compared) - len(worse) - len(better)} agree to {a.library_tol:g}, "
                  f"{len(worse)} worse than IPOPT, {len(better)} better; "
-                 f"{len(rows) - len(compared)} not compared.")
-    lines += ["", "| entry | stored objective | IPOPT objective | rel. diff | note |", "|---|---|---|---|---|"]
-    for n, o, i, note in rows:
+                 f"{len(rows) - len(compared)} not compared. Second-order check: {verified} of {len(rows)} "
+                 f"entries a verified local minimum; {warm} stored from a neighbour's start (multi-start).")
+    if worse:
+        lines.append(f"Worst: {max(worse, key=lambda x: (x[1] - x[2]) / abs(x[2]))[0]}, "
+                     f"{max((x[1] - x[2]) / abs(x[2]) for x in worse):+.1e}.")
+    lines += ["", "| entry | stored objective | IPOPT objective | rel. diff | 2nd order | start | note |",
+              "|---|---|---|---|---|---|---|"]
+    for n, o, i, note, e in rows:
+        so, won = opt(e).get("second_order", ""), opt(e).get("winner") or ""
         if i is None:
-            lines.append(f"| {n} | {o if o is None else f'{o:.10f}'} | | | {note} |")
+            lines.append(f"| {n} | {o if o is None else f'{o:.10f}'} | | | {so} | {won} | {note} |")
         else:
-            lines.append(f"| {n} | {o:.10f} | {i:.10f} | {(o - i) / abs(i):+.1e} | {note} |")
+            lines.append(f"| {n} | {o:.10f} | {i:.10f} | {(o - i) / abs(i):+.1e} | {so} | {won} | {note} |")
     text = "\n".join(lines) + "\n"
     if a.library_out:
         tmp = a.library_out + ".tmp"
@@ -428,7 +437,8 @@ def library_mode(a, r):
             f.write(text)
         os.replace(tmp, a.library_out)
     print(text, end="")
-    return 0
+    # the acceptance of issue 18: no stored entry worse than IPOPT from the same guess
+    return 1 if worse else 0
 
 
 def main():

@@ -8,15 +8,15 @@ use crate::BakeError;
 use crate::checkpoint::{self, Checkpoint};
 use crate::output::{Shard, ensure_space, ensure_writable, entry_bytes_estimate};
 use crate::solve::Timing;
-use crate::solve::{Outcome, STATUS_TIME_LIMIT, solve_entry};
+use crate::solve::{Outcome, STATUS_TIME_LIMIT, best_of, solve_entry, solve_warm};
 use crate::spec::{BakeSpec, SpecEntry};
 use library::{Entry, EntryStatus, Library, SolveRecord};
 use std::collections::HashMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::RecvTimeoutError;
+use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
 /// How often the batch loop looks at the cancel token while no entry finishes.
@@ -133,9 +133,68 @@ pub enum BatchEnd<E = Entry> {
     Stopped(Vec<Option<Outcome<E>>>),
 }
 
-/// Solves `todo` (spec entries) on `jobs` worker threads, telling `progress` about each
-/// finished entry and calling `on_result(results, stopping, progress)` on this thread after
-/// each (for checkpoints).
+/// The solves of docs/method.md §3's guess of a spec's entries, each computed once, by
+/// whichever worker needs it first (an entry's own first start, or a neighbour's start), and
+/// shared: each is a pure function of its entry, so which worker computes it changes nothing.
+#[derive(Debug)]
+pub struct FirstPass {
+    spec: Arc<BakeSpec>,
+    solved: Vec<OnceLock<Outcome>>,
+}
+
+impl FirstPass {
+    /// An empty memo over `spec`'s entries.
+    pub fn new(spec: &BakeSpec) -> Self {
+        Self {
+            spec: Arc::new(spec.clone()),
+            solved: (0..spec.entries.len()).map(|_| OnceLock::new()).collect(),
+        }
+    }
+
+    /// Entry `i`'s solve from docs/method.md §3's guess (solved now, or awaited when another
+    /// worker is solving it).
+    pub fn get(&self, i: usize) -> &Outcome {
+        self.solved[i].get_or_init(|| solve_entry(&self.spec.arm, &self.spec.entries[i], &self.spec.solver))
+    }
+
+    /// The multi-start of entry `i` (issue 18): its solve from docs/method.md §3's guess and
+    /// one from each grid neighbour's (whose own solve from that guess is solved), in spec
+    /// order, the best kept by [`best_of`].
+    pub fn multistart(&self, i: usize) -> Outcome {
+        let spec = &self.spec;
+        let e = &spec.entries[i];
+        let first = self.get(i).clone();
+        let warm: Vec<Outcome> = e
+            .neighbours
+            .iter()
+            .filter_map(|n| {
+                let from = &self.get(n.index).entry;
+                let traj = from
+                    .trajectory
+                    .as_ref()
+                    .filter(|_| from.status == EntryStatus::Solved)?;
+                Some(solve_warm(
+                    &spec.arm,
+                    e,
+                    &spec.solver,
+                    n.start,
+                    &from.problem,
+                    traj,
+                ))
+            })
+            .collect();
+        best_of(first, warm)
+    }
+
+    /// The spec the memo is over.
+    pub fn spec(&self) -> &BakeSpec {
+        &self.spec
+    }
+}
+
+/// Solves `todo` (spec entries) on `jobs` worker threads, each by the multi-start
+/// ([`FirstPass::multistart`]), telling `progress` about each finished entry and calling
+/// `on_result(results, stopping, progress)` on this thread after each (for checkpoints).
 ///
 /// The workers take entries in order from a shared counter and check nothing else: the
 /// SQP has no cancellation hook, so an entry, once started, runs to its end (bounded by its
@@ -151,16 +210,46 @@ pub fn solve_all(
     progress: &mut dyn Progress,
     on_result: impl FnMut(&[Option<Outcome>], bool, &mut dyn Progress),
 ) -> Result<BatchEnd, BakeError> {
-    let arm = spec.arm.clone();
-    let solver = spec.solver.clone();
-    let entries: Vec<SpecEntry> = todo.iter().map(|e| (*e).clone()).collect();
+    let first = Arc::new(FirstPass::new(spec));
+    solve_with(&first, todo, jobs, cancel, drain, progress, on_result)
+}
+
+/// [`solve_all`] with a given first-pass memo (shared by several batches over one spec).
+pub fn solve_with(
+    first: &Arc<FirstPass>,
+    todo: &[&SpecEntry],
+    jobs: usize,
+    cancel: &Cancel,
+    drain: bool,
+    progress: &mut dyn Progress,
+    on_result: impl FnMut(&[Option<Outcome>], bool, &mut dyn Progress),
+) -> Result<BatchEnd, BakeError> {
+    let spec = first.spec();
+    let index: HashMap<&str, usize> = spec
+        .entries
+        .iter()
+        .enumerate()
+        .map(|(i, e)| (e.name.as_str(), i))
+        .collect();
+    let todo: Vec<usize> = todo
+        .iter()
+        .map(|e| {
+            index.get(e.name.as_str()).copied().ok_or_else(|| {
+                BakeError::Internal(format!(
+                    "entry {:?} is not in the spec it is solved with; this is a bug, please report it",
+                    e.name
+                ))
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let first = first.clone();
     run_pool(
-        entries,
+        todo,
         jobs,
         cancel,
         drain,
         progress,
-        move |e| solve_entry(&arm, e, &solver),
+        move |&i| first.multistart(i),
         on_result,
     )
 }

@@ -3,10 +3,11 @@
 //! the spec that were not followed by a re-bake.
 
 use crate::BakeError;
-use crate::batch::{BatchEnd, Cancel, Progress, solve_all};
-use crate::solve::{TOL_DEFECT, summarize_intervals, within};
+use crate::batch::{BatchEnd, Cancel, FirstPass, Progress, run_pool, solve_with};
+use crate::solve::{Outcome, TOL_DEFECT, solve_warm, summarize_intervals, within};
 use crate::spec::{BakeSpec, SpecEntry};
 use library::{Entry, EntryStatus, Library};
+use std::sync::Arc;
 
 /// Largest relative objective change: |J_new - J_lib| <= this * |J_lib|.
 pub const TOL_OBJECTIVE_REL: f64 = 1e-6;
@@ -20,6 +21,9 @@ pub const TOL_BOUNDARY: f64 = 10.0 * TOL_DEFECT;
 /// Largest relative change of a stored interval summary against one recomputed from the
 /// stored trajectory.
 pub const TOL_SUMMARY_REL: f64 = 1e-9;
+/// `check --optimality`: a stored objective may exceed the best one found from every start
+/// by at most this, relative to |best| (the tolerance of the IPOPT comparison).
+pub const TOL_OPTIMALITY_REL: f64 = 1e-6;
 
 fn max_abs_diff(a: &[[f64; 3]], b: &[[f64; 3]], scale: [f64; 3]) -> f64 {
     a.iter()
@@ -79,6 +83,21 @@ fn compare(stored: &Entry, fresh: &Entry, spec: &SpecEntry, tau_max: [f64; 3]) -
     if !within(db, TOL_BOUNDARY) {
         bad.push(format!(
             "stored boundary states are {db:.2e} from the spec's (> {TOL_BOUNDARY:.0e})"
+        ));
+    }
+    let (wa, wb) = (
+        stored.optimality.winning_start().map(|s| s.start),
+        fresh.optimality.winning_start().map(|s| s.start),
+    );
+    if wa != wb {
+        let words = |w: Option<library::Start>| w.map_or("no start".to_string(), |s| format!("start {s}"));
+        bad.push(format!("stored from {}, re-solved from {}", words(wa), words(wb)));
+    }
+    if stored.optimality.second_order != fresh.optimality.second_order {
+        bad.push(format!(
+            "second-order check {} stored, {} re-solved",
+            stored.optimality.second_order.name(),
+            fresh.optimality.second_order.name()
         ));
     }
     let detail =
@@ -166,7 +185,8 @@ pub fn check_entries(
     progress: &mut dyn Progress,
 ) -> Result<Option<Vec<EntryCheck>>, BakeError> {
     let todo: Vec<&SpecEntry> = picks.iter().map(|&i| &spec.entries[i]).collect();
-    let outcomes = match solve_all(spec, &todo, jobs, cancel, false, progress, |_, _, _| {})? {
+    let first = Arc::new(FirstPass::new(spec));
+    let outcomes = match solve_with(&first, &todo, jobs, cancel, false, progress, |_, _, _| {})? {
         BatchEnd::Done(o) => o,
         BatchEnd::Stopped(_) => return Ok(None),
     };
@@ -186,4 +206,143 @@ pub fn check_entries(
             })
             .collect(),
     ))
+}
+
+/// What `check --optimality` found for one entry.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OptimalityCheck {
+    /// Entry name.
+    pub name: String,
+    /// The stored objective (NaN for a failed entry).
+    pub stored: f64,
+    /// The lowest objective of a solved start (NaN when none solved).
+    pub best: f64,
+    /// Which start reached it: the bake's (`spec`, `tf-`, ...) or a neighbour's stored
+    /// solution (`stored tf-`, ...).
+    pub best_start: String,
+    /// Starts solved, of those tried.
+    pub solved: usize,
+    /// Starts tried.
+    pub tried: usize,
+    /// Why it fails: the stored entry is worse than the best by more than
+    /// [`TOL_OPTIMALITY_REL`], or failed where a start solved (empty: it passes).
+    pub failure: Option<String>,
+}
+
+/// `ocp-bake check --optimality`: re-solves the entries `picks` (of a library whose structure
+/// [`check_structure`] accepted) from every start there is: the bake's multi-start (docs/method.md
+/// §3's guess and each grid neighbour's solution from it) and, beyond the bake, each
+/// neighbour's *stored* solution. An entry fails when its stored objective exceeds the lowest
+/// found by more than [`TOL_OPTIMALITY_REL`] relative: a regression to a worse local optimum.
+/// `None` when `cancel` stopped it.
+pub fn check_optimality(
+    lib: &Library,
+    spec: &BakeSpec,
+    picks: &[usize],
+    jobs: usize,
+    cancel: &Cancel,
+    progress: &mut dyn Progress,
+) -> Result<Option<Vec<OptimalityCheck>>, BakeError> {
+    let todo: Vec<&SpecEntry> = picks.iter().map(|&i| &spec.entries[i]).collect();
+    let first = Arc::new(FirstPass::new(spec));
+    let fresh = match solve_with(&first, &todo, jobs, cancel, false, progress, |_, _, _| {})? {
+        BatchEnd::Done(o) => o,
+        BatchEnd::Stopped(_) => return Ok(None),
+    };
+    // The stored neighbours' solutions: one job per (pick, neighbour) that is stored solved.
+    let jobs_list: Vec<(usize, usize, library::Start)> = picks
+        .iter()
+        .enumerate()
+        .flat_map(|(k, &i)| {
+            spec.entries[i]
+                .neighbours
+                .iter()
+                .filter(|n| lib.entries[n.index].status == EntryStatus::Solved)
+                .map(move |n| (k, n.index, n.start))
+        })
+        .collect();
+    let (arm, solver) = (spec.arm.clone(), spec.solver.clone());
+    let stored: Arc<Vec<Entry>> = Arc::new(lib.entries.clone());
+    let entries: Arc<Vec<SpecEntry>> = Arc::new(spec.entries.clone());
+    let picks_owned: Vec<usize> = picks.to_vec();
+    let warm = {
+        let stored = stored.clone();
+        let solve = move |&(k, from, start): &(usize, usize, library::Start)| -> Outcome {
+            let e = &entries[picks_owned[k]];
+            let src = &stored[from];
+            let traj = src
+                .trajectory
+                .as_ref()
+                .expect("a solved entry stores its trajectory");
+            solve_warm(&arm, e, &solver, start, &src.problem, traj)
+        };
+        match run_pool(
+            jobs_list.clone(),
+            jobs,
+            cancel,
+            false,
+            progress,
+            solve,
+            |_, _, _| {},
+        )? {
+            BatchEnd::Done(o) => o,
+            BatchEnd::Stopped(_) => return Ok(None),
+        }
+    };
+    let mut out = Vec::with_capacity(picks.len());
+    for (k, &i) in picks.iter().enumerate() {
+        let entry = &lib.entries[i];
+        let stored_j = if entry.status == EntryStatus::Solved {
+            entry.solve.objective
+        } else {
+            f64::NAN
+        };
+        let mut tried = 0;
+        let mut solved = 0;
+        let mut best = (f64::INFINITY, String::new());
+        let mut consider = |ok: bool, j: f64, name: String| {
+            tried += 1;
+            if ok {
+                solved += 1;
+                if j < best.0 {
+                    best = (j, name);
+                }
+            }
+        };
+        for s in &fresh[k].entry.optimality.starts {
+            consider(s.solved, s.objective, s.start.to_string());
+        }
+        for ((_, _, start), o) in jobs_list.iter().zip(&warm).filter(|((kk, _, _), _)| *kk == k) {
+            consider(o.solved(), o.entry.solve.objective, format!("stored {start}"));
+        }
+        let (best_j, best_start) = if solved > 0 {
+            best
+        } else {
+            (f64::NAN, String::new())
+        };
+        let failure = if solved == 0 {
+            None
+        } else if stored_j.is_nan() {
+            Some(format!(
+                "stored as failed, but start {best_start} solves it (objective {best_j})"
+            ))
+        } else {
+            let rel = (stored_j - best_j) / best_j.abs().max(f64::MIN_POSITIVE);
+            (rel > TOL_OPTIMALITY_REL).then(|| {
+                format!(
+                    "stored objective {stored_j} is worse than {best_j} from start {best_start} by {rel:.2e} relative (> {TOL_OPTIMALITY_REL:.0e}); re-bake it"
+                )
+            })
+        };
+        out.push(OptimalityCheck {
+            name: entry.name.clone(),
+            stored: stored_j,
+            best: best_j,
+            best_start,
+            solved,
+            tried,
+            failure,
+        });
+    }
+    Ok(Some(out))
 }

@@ -34,14 +34,17 @@ pub mod solve;
 pub mod spec;
 
 pub use batch::{
-    Bake, BakeEnd, BakeReport, BakedEntry, BatchEnd, Cancel, Finished, NoProgress, Plan, Progress, Stopped,
-    run_pool, solve_all,
+    Bake, BakeEnd, BakeReport, BakedEntry, BatchEnd, Cancel, Finished, FirstPass, NoProgress, Plan, Progress,
+    Stopped, run_pool, solve_all, solve_with,
 };
-pub use check::{EntryCheck, check_entries, check_structure};
+pub use check::{EntryCheck, OptimalityCheck, check_entries, check_optimality, check_structure};
 pub use merge::merge_files;
 pub use output::Shard;
-pub use solve::{Outcome, Timing, solve_entry};
-pub use spec::{BakeSpec, SolverConfig, SpecEntry, problem_hash};
+pub use solve::{
+    Guess, Outcome, TIE_REL, Timing, best_of, lowest_objective, solve_entry, solve_failure, solve_warm,
+    warm_guess,
+};
+pub use spec::{BakeSpec, Neighbour, SolverConfig, SpecEntry, entry_hash, problem_hash};
 
 /// Why a bake, merge or check cannot go on. Every message is one line naming the problem and
 /// the fix.

@@ -31,12 +31,17 @@
 //! `[[grid]]` in file order, each grid expanded with `tf` outermost, then `cost`, `end_dx`,
 //! `end_dy`, `end_dphi`, `end_velocity_scale` innermost.
 //!
+//! Two entries of one grid are *neighbours* when they differ by one step along one list (the
+//! previous or next value of `tf`, `cost`, `end_dx`, ...): the bake's multi-start solves each
+//! entry also from its neighbours' solutions ([`SpecEntry::neighbours`], in spec order).
+//!
 //! Parsing uses serde with `deny_unknown_fields` everywhere and `toml::Spanned` values, so that
 //! every error is one line naming the file, the line and the key.
 
 use crate::BakeError;
 use crate::limits::{MAX_ENTRIES, Position, Velocity, grid_size};
 use collocation::{CostKind, OcpProblem};
+use library::{GridAxis, Start};
 use robot::Planar3;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
@@ -164,10 +169,11 @@ impl HashedSolver {
     }
 }
 
-/// The identity of a baked computation (stored as [`library::Entry::problem_hash`]): BLAKE3
-/// over the JSON of the robot's fingerprint, the problem and every solver setting that can
-/// change a result. Two entries with equal hashes are the same computation, which resume,
-/// merge and check rely on; the entry's name is not part of it.
+/// The identity of one solve: BLAKE3 over the JSON of the robot's fingerprint, the problem
+/// and every solver setting that can change a result. A task-space entry's stored
+/// [`library::Entry::problem_hash`] is [`entry_hash`] of this and its neighbours'. Two entries
+/// with equal hashes are the same computation, which resume, merge and check rely on; the
+/// entry's name is not part of it.
 ///
 /// The settings enter through their serde form, so a setting added to [`sqp::SqpSettings`]
 /// is covered without anyone remembering it here. The only one left out is `max_time`, the
@@ -224,6 +230,16 @@ pub(crate) fn solver_config(ctx: &Ctx, max_iter: &Option<Spanned<i64>>) -> Resul
     })
 }
 
+/// A grid neighbour of a spec entry: another entry of the same `[[grid]]` one step along one
+/// of its lists, whose solution from docs/method.md §3's guess is one start of the multi-start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Neighbour {
+    /// Its index in the spec's entries.
+    pub index: usize,
+    /// The axis and step that lead to it (what the entry's start records).
+    pub start: Start,
+}
+
 /// One problem of the spec, validated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpecEntry {
@@ -231,10 +247,86 @@ pub struct SpecEntry {
     pub name: String,
     /// The problem.
     pub problem: OcpProblem,
-    /// [`problem_hash`] of the problem on the spec's robot and solver.
+    /// The identity of the entry's computation: [`problem_hash`] of the problem on the
+    /// spec's robot and solver, combined with its neighbours' (see [`entry_hash`]).
     pub hash: [u8; 32],
     /// Line of the spec that defines it (for messages).
     pub line: usize,
+    /// Its grid neighbours in spec order (empty for a `[[problem]]`).
+    pub neighbours: Vec<Neighbour>,
+}
+
+/// The index of a grid entry in each of its grid's lists (tf, cost, dx, dy, dphi, vs).
+type GridCoords = (usize, [usize; 6]);
+
+const AXES: [GridAxis; 6] = [
+    GridAxis::Tf,
+    GridAxis::Cost,
+    GridAxis::Dx,
+    GridAxis::Dy,
+    GridAxis::Dphi,
+    GridAxis::Vs,
+];
+
+/// Every entry's grid neighbours (in spec order) from its grid coordinates.
+fn neighbours_of(coords: &[Option<GridCoords>]) -> Vec<Vec<Neighbour>> {
+    let at: std::collections::HashMap<GridCoords, usize> = coords
+        .iter()
+        .enumerate()
+        .filter_map(|(i, c)| c.map(|c| (c, i)))
+        .collect();
+    coords
+        .iter()
+        .map(|c| {
+            let Some((grid, k)) = c else {
+                return Vec::new();
+            };
+            let mut v: Vec<Neighbour> = Vec::new();
+            for (a, axis) in AXES.iter().enumerate() {
+                for step in [-1i8, 1] {
+                    let Some(ka) = k[a].checked_add_signed(isize::from(step)) else {
+                        continue;
+                    };
+                    let mut kn = *k;
+                    kn[a] = ka;
+                    if let Some(&index) = at.get(&(*grid, kn)) {
+                        v.push(Neighbour {
+                            index,
+                            start: Start::Neighbour { axis: *axis, step },
+                        });
+                    }
+                }
+            }
+            v.sort_by_key(|n| n.index);
+            v
+        })
+        .collect()
+}
+
+/// The identity of a task-space entry's computation (stored as its `problem_hash`): BLAKE3 of
+/// its own [`problem_hash`] and its neighbours' in spec order, since the multi-start solves it
+/// from their solutions too. A spec change that moves a neighbour changes the entry's hash, so
+/// that resume, merge and check never keep a result computed from other starts.
+pub fn entry_hash(own: &[u8; 32], neighbours: &[[u8; 32]]) -> [u8; 32] {
+    let mut h = blake3::Hasher::new();
+    h.update(b"lte-motion entry v3: spec guess + grid neighbours, lowest objective\n");
+    h.update(own);
+    for n in neighbours {
+        h.update(n);
+    }
+    *h.finalize().as_bytes()
+}
+
+/// Sets every entry's hash from its problem and its neighbours'.
+fn set_hashes(entries: &mut [SpecEntry], fingerprint: &[u8; 32], solver: &SolverConfig) {
+    let own: Vec<[u8; 32]> = entries
+        .iter()
+        .map(|e| problem_hash(&e.problem, fingerprint, solver))
+        .collect();
+    for (i, e) in entries.iter_mut().enumerate() {
+        let nb: Vec<[u8; 32]> = e.neighbours.iter().map(|n| own[n.index]).collect();
+        e.hash = entry_hash(&own[i], &nb);
+    }
 }
 
 /// A validated bake spec.
@@ -521,9 +613,15 @@ impl BakeSpec {
 
         count_entries(&ctx, &raw)?;
         let mut entries: Vec<SpecEntry> = Vec::new();
+        let mut coords: Vec<Option<GridCoords>> = Vec::new();
         // name -> line, so that a large grid is not checked in quadratic time
         let mut lines: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
-        let mut push = |ctx: &Ctx, name: String, problem: OcpProblem, span: &Range<usize>, key: &str| {
+        let mut push = |ctx: &Ctx,
+                        name: String,
+                        problem: OcpProblem,
+                        span: &Range<usize>,
+                        key: &str,
+                        at: Option<GridCoords>| {
             if let Some(other) = lines.get(&name) {
                 return Err(ctx.err(
                     span,
@@ -532,13 +630,15 @@ impl BakeSpec {
                 ));
             }
             lines.insert(name.clone(), ctx.line(span));
-            let hash = problem_hash(&problem, &fingerprint, &solver);
             entries.push(SpecEntry {
                 name,
                 problem,
-                hash,
+                // set below, once every neighbour is known
+                hash: [0; 32],
                 line: ctx.line(span),
+                neighbours: Vec::new(),
             });
+            coords.push(at);
             Ok(())
         };
 
@@ -578,7 +678,7 @@ impl BakeSpec {
                     ),
                 )?,
             };
-            push(&ctx, name, problem, &at, &k("name"))?;
+            push(&ctx, name, problem, &at, &k("name"), None)?;
         }
 
         for (i, g) in raw.grid.iter().enumerate() {
@@ -646,12 +746,12 @@ impl BakeSpec {
             let (dphis, show_dphi) = list(&ctx, &g.end_dphi, &k("end_dphi"), 0.0)?;
             let (scales, show_vs) = list(&ctx, &g.end_velocity_scale, &k("end_velocity_scale"), 1.0)?;
             let end_span = end.value.position.span();
-            for &(tf, _) in &tfs {
-                for &cost in &costs {
-                    for &dx in &dxs {
-                        for &dy in &dys {
-                            for &dphi in &dphis {
-                                for &vs in &scales {
+            for (itf, &(tf, _)) in tfs.iter().enumerate() {
+                for (icost, &cost) in costs.iter().enumerate() {
+                    for (idx, &dx) in dxs.iter().enumerate() {
+                        for (idy, &dy) in dys.iter().enumerate() {
+                            for (idphi, &dphi) in dphis.iter().enumerate() {
+                                for (ivs, &vs) in scales.iter().enumerate() {
                                     // The name lists every axis the grid spells out, so that it
                                     // stays the same when another axis gains a value.
                                     let mut name = format!("{gname}/tf={tf}/{}", cost.name());
@@ -694,7 +794,8 @@ impl BakeSpec {
                                         intervals,
                                         time_weight,
                                     };
-                                    push(&ctx, name, problem, &at, &k("name"))?;
+                                    let grid_at = (i, [itf, icost, idx, idy, idphi, ivs]);
+                                    push(&ctx, name, problem, &at, &k("name"), Some(grid_at))?;
                                 }
                             }
                         }
@@ -708,6 +809,10 @@ impl BakeSpec {
                 ctx.file
             )));
         }
+        for (e, nb) in entries.iter_mut().zip(neighbours_of(&coords)) {
+            e.neighbours = nb;
+        }
+        set_hashes(&mut entries, &fingerprint, &solver);
         Ok(BakeSpec {
             path: path.to_path_buf(),
             robot_path,
@@ -721,9 +826,7 @@ impl BakeSpec {
     /// Replaces the solver settings (command-line overrides of `[solver]`) and recomputes
     /// every entry's problem hash, which the iteration limit is part of.
     pub fn set_solver(&mut self, solver: SolverConfig) {
-        for e in &mut self.entries {
-            e.hash = problem_hash(&e.problem, &self.fingerprint, &solver);
-        }
+        set_hashes(&mut self.entries, &self.fingerprint, &solver);
         self.solver = solver;
     }
 
@@ -785,6 +888,54 @@ mod tests {
             "one ulp of the problem"
         );
         assert_ne!(h0, hash_with(&p, &[8; 32], base), "the robot");
+    }
+
+    fn grid_spec(dx: &str) -> BakeSpec {
+        let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/x.toml"));
+        let text = format!(
+            r#"robot = "planar3.toml"
+[defaults]
+intervals = 10
+start = {{ position = [0.0, 0.30, 0.7853981633974483] }}
+end = {{ position = [-0.18, 0.46, 0.7853981633974483] }}
+[[problem]]
+name = "alone"
+tf = 1.0
+[[grid]]
+name = "g"
+tf = [0.9, 1.0]
+end_dx = [{dx}]
+"#
+        );
+        BakeSpec::from_toml(&text, path).unwrap()
+    }
+
+    #[test]
+    fn grid_neighbours_are_one_step_along_one_list_in_spec_order() {
+        let spec = grid_spec("0.0, 0.02, 0.04");
+        let nb = |i: usize| -> Vec<(usize, String)> {
+            spec.entries[i]
+                .neighbours
+                .iter()
+                .map(|n| (n.index, n.start.to_string()))
+                .collect()
+        };
+        // entries: alone, then g/tf=0.9/dx=+0, +0.02, +0.04, g/tf=1/dx=+0, +0.02, +0.04
+        assert!(nb(0).is_empty(), "a [[problem]] has no neighbours");
+        assert_eq!(nb(1), vec![(2, "dx+".into()), (4, "tf+".into())]);
+        assert_eq!(
+            nb(5),
+            vec![(2, "tf-".into()), (4, "dx-".into()), (6, "dx+".into())]
+        );
+        // the hash covers the neighbours: moving the third dx changes the entries beside it only
+        let other = grid_spec("0.0, 0.02, 0.05");
+        let same: Vec<bool> = spec
+            .entries
+            .iter()
+            .zip(&other.entries)
+            .map(|(a, b)| a.hash == b.hash)
+            .collect();
+        assert_eq!(same, [true, true, false, false, true, false, false]);
     }
 
     #[test]

@@ -669,6 +669,7 @@ pub fn entry_from_trajectory(
         solve,
         trajectory: Some(trajectory),
         intervals,
+        optimality: library::Optimality::default(),
     })
 }
 

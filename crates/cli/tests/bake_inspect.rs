@@ -22,11 +22,70 @@ fn info_json_lists_the_entries() {
         assert!(e["status"] == "solved" || e["status"] == "failed");
         assert!(e["objective"].is_number() || e["status"] == "failed");
     }
-    // and the table form names every entry
+    // every entry of the 2 x 2 grid has two neighbours, so three starts; which won is named
+    for e in entries.iter().filter(|e| e["status"] == "solved") {
+        let o = &e["optimality"];
+        assert_eq!(o["second_order"], "local-minimum", "{o}");
+        let starts = o["starts"].as_array().unwrap();
+        assert_eq!(starts.len(), 3, "{o}");
+        assert_eq!(starts[0]["name"], "spec");
+        assert_eq!(starts[0]["sqp_iterations"], o["sqp_iterations_spec_start"]);
+        assert_eq!(o["warm_starts"], 2);
+        let won = o["winner"].as_str().unwrap();
+        assert!(
+            starts.iter().any(|s| s["name"] == won && s["solved"] == true),
+            "{o}"
+        );
+    }
+    assert_eq!(
+        doc["second_order"]["local_minimum"].as_u64().unwrap() as usize,
+        entries.iter().filter(|e| e["status"] == "solved").count()
+    );
+    assert_eq!(doc["multistart"]["spec_start_solves"], 4);
+    assert_eq!(doc["multistart"]["warm_start_solves"], 8);
+    // and the table form names every entry, its second-order verdict and the starts
     let (so, _) = run_ok(&["info", out.to_str().unwrap()], 0);
     assert!(
         so.contains("robot planar3") && so.contains("t/tf=1/effort-above-gravity/dx=+0.02"),
         "{so}"
+    );
+    assert!(
+        so.contains("second-order check: 4 local minima, 0 inconclusive, 0 saddles"),
+        "{so}"
+    );
+    assert!(
+        so.contains("multi-start: ") && so.contains("local-minimum"),
+        "{so}"
+    );
+}
+
+#[test]
+fn check_optimality_passes_on_a_fresh_bake_and_fails_on_a_worse_entry() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = write(d.path(), "s.toml", &small_spec(""));
+    let out = d.path().join("o.lib");
+    bake(&spec, &out, &[]);
+    let (spec_s, out_s) = (spec.to_str().unwrap(), out.to_str().unwrap());
+    let (so, _) = run_ok(&["check", out_s, "--config", spec_s, "--optimality"], 0);
+    assert!(so.contains("optimality check passed: 4 of 4"), "{so}");
+    assert_eq!(so.matches("ok     ").count(), 4, "{so}");
+    // a stored objective 1e-4 above what its starts reach: a worse local optimum
+    let mut lib = library::read(&out).unwrap();
+    lib.entries[1].solve.objective *= 1.0 + 1e-4;
+    let bad = d.path().join("worse.lib");
+    library::write(&bad, &lib).unwrap();
+    let (so, se) = run_ok(
+        &["check", bad.to_str().unwrap(), "--config", spec_s, "--optimality"],
+        3,
+    );
+    assert!(
+        so.contains(&format!("WORSE  {}", lib.entries[1].name)) && so.contains("relative (> 1e-6)"),
+        "{so}"
+    );
+    assert_eq!(so.matches("WORSE").count(), 1, "{so}");
+    assert!(
+        se.contains("1 of 4 re-solved entries are worse than the best start found"),
+        "{se}"
     );
 }
 

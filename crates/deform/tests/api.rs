@@ -121,6 +121,7 @@ fn malformed_trajectories_and_settings_are_errors() {
         },
         trajectory: None,
         intervals: vec![],
+        optimality: Default::default(),
     };
     assert!(matches!(
         StoredTrajectory::from_entry(&entry),
@@ -343,6 +344,7 @@ fn entry(name: &str, end: [f64; 6], status: EntryStatus, with_traj: bool) -> Ent
             vec![]
         },
         trajectory: with_traj.then_some(tr),
+        optimality: Default::default(),
     }
 }
 

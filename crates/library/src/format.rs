@@ -1,6 +1,6 @@
 //! The library file format: the only module that knows bincode.
 //!
-//! Layout, format version 2 (all integers little-endian):
+//! Layout, format version 3 (all integers little-endian):
 //!
 //! | bytes | field |
 //! |---|---|
@@ -19,6 +19,11 @@
 //! The index says where each payload lies, and the payloads must tile the rest of the file
 //! exactly, so truncation and trailing bytes are found from the index and the file's size.
 //!
+//! Version 3 adds each entry's [`Optimality`](crate::Optimality) (the second-order check and
+//! the multi-start's starts) at the end of its index record. Version 2, the same layout without
+//! it, is still read (its entries with `Optimality::default()`: not checked, no starts), so
+//! that older libraries load; a bake writes version 3.
+//!
 //! Version 1 (one checksummed bincode payload of the whole [`Library`]) is refused with
 //! [`LibraryError::OldVersion`]: re-bake. bincode is unmaintained upstream; keeping it
 //! behind this header means a change of serialiser is a new format version here and
@@ -35,8 +40,10 @@ use std::sync::Mutex;
 
 /// The file's magic bytes.
 pub const MAGIC: [u8; 8] = *b"LTELIB\r\n";
-/// The format version this build writes, and the only one it reads.
-pub const FORMAT_VERSION: u32 = 2;
+/// The format version this build writes.
+pub const FORMAT_VERSION: u32 = 3;
+/// The oldest format version this build reads (version 2: without the entries' optimality).
+pub const OLDEST_READ_VERSION: u32 = 2;
 /// Header length in bytes.
 pub const HEADER_LEN: usize = 8 + 4 + 32 + 8 + 32;
 /// Largest index, and largest entry payload, accepted (bytes): a length field beyond it is
@@ -84,7 +91,8 @@ pub enum LibraryError {
     },
     /// Written by an older build, in a layout this one no longer reads.
     #[error(
-        "{path}: library format version {found} is no longer read (this build reads version {supported}); re-bake it with `ocp-bake`"
+        "{path}: library format version {found} is no longer read (this build reads versions {} to {supported}); re-bake it with `ocp-bake`",
+        OLDEST_READ_VERSION
     )]
     OldVersion {
         /// File.
@@ -210,6 +218,79 @@ struct RecordWire {
     len: u64,
     #[serde(with = "hash32")]
     checksum: [u8; 32],
+    optimality: crate::Optimality,
+}
+
+/// A [`Record`] of format version 2: [`RecordWire`] without the optimality.
+#[derive(Serialize, Deserialize)]
+struct RecordWireV2 {
+    name: String,
+    #[serde(with = "f64x6")]
+    start: [f64; 6],
+    #[serde(with = "f64x6")]
+    end: [f64; 6],
+    tf: f64,
+    cost: crate::CostKind,
+    intervals: usize,
+    time_weight: Option<f64>,
+    #[serde(with = "hash32")]
+    problem_hash: [u8; 32],
+    status: crate::EntryStatus,
+    solve: crate::SolveRecord,
+    has_trajectory: bool,
+    offset: u64,
+    len: u64,
+    #[serde(with = "hash32")]
+    checksum: [u8; 32],
+}
+
+/// A [`Record`] read from (and, by [`reseal`], written back to) a version-2 index.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(from = "RecordWireV2", into = "RecordWireV2")]
+struct RecordV2(Record);
+
+impl From<RecordWireV2> for RecordV2 {
+    fn from(w: RecordWireV2) -> Self {
+        RecordV2(Record::from(RecordWire {
+            name: w.name,
+            start: w.start,
+            end: w.end,
+            tf: w.tf,
+            cost: w.cost,
+            intervals: w.intervals,
+            time_weight: w.time_weight,
+            problem_hash: w.problem_hash,
+            status: w.status,
+            solve: w.solve,
+            has_trajectory: w.has_trajectory,
+            offset: w.offset,
+            len: w.len,
+            checksum: w.checksum,
+            optimality: crate::Optimality::default(),
+        }))
+    }
+}
+
+impl From<RecordV2> for RecordWireV2 {
+    fn from(r: RecordV2) -> Self {
+        let w = RecordWire::from(r.0);
+        Self {
+            name: w.name,
+            start: w.start,
+            end: w.end,
+            tf: w.tf,
+            cost: w.cost,
+            intervals: w.intervals,
+            time_weight: w.time_weight,
+            problem_hash: w.problem_hash,
+            status: w.status,
+            solve: w.solve,
+            has_trajectory: w.has_trajectory,
+            offset: w.offset,
+            len: w.len,
+            checksum: w.checksum,
+        }
+    }
 }
 
 impl From<RecordWire> for Record {
@@ -229,6 +310,7 @@ impl From<RecordWire> for Record {
                 status: w.status,
                 solve: w.solve,
                 has_trajectory: w.has_trajectory,
+                optimality: w.optimality,
             },
             offset: w.offset,
             len: w.len,
@@ -255,6 +337,7 @@ impl From<Record> for RecordWire {
             offset: r.offset,
             len: r.len,
             checksum: r.checksum,
+            optimality: o.optimality,
         }
     }
 }
@@ -411,6 +494,44 @@ struct Index {
     constants: Option<WorkspaceConstants>,
 }
 
+/// A version-2 index: [`Index`] with version-2 records.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct IndexV2 {
+    robot_name: String,
+    robot_fingerprint: [u8; 32],
+    entries: Vec<RecordV2>,
+    #[serde(with = "constants_wire")]
+    constants: Option<WorkspaceConstants>,
+}
+
+/// Decodes an index of format `version` (3, or 2 read as 3 with default optimality).
+fn decode_index(bytes: &[u8], version: u32) -> Result<Index, bincode::error::DecodeError> {
+    if version == 2 {
+        let v2: IndexV2 = decode_section(bytes)?;
+        return Ok(Index {
+            robot_name: v2.robot_name,
+            robot_fingerprint: v2.robot_fingerprint,
+            entries: v2.entries.into_iter().map(|r| r.0).collect(),
+            constants: v2.constants,
+        });
+    }
+    decode_section(bytes)
+}
+
+/// Encodes an index in the layout of format `version` (for [`reseal`], which keeps a file's
+/// version).
+fn encode_index(index: Index, version: u32) -> Vec<u8> {
+    if version == 2 {
+        return encode(&IndexV2 {
+            robot_name: index.robot_name,
+            robot_fingerprint: index.robot_fingerprint,
+            entries: index.entries.into_iter().map(RecordV2).collect(),
+            constants: index.constants,
+        });
+    }
+    encode(&index)
+}
+
 /// The index as encoded: borrows the library instead of copying it.
 #[derive(Serialize)]
 struct IndexOut<'a> {
@@ -438,6 +559,7 @@ struct BodyOut<'a> {
 /// The fixed header, parsed.
 #[derive(Debug, Clone, Copy)]
 struct Head {
+    version: u32,
     fingerprint: [u8; 32],
     index_len: u64,
     index_checksum: [u8; 32],
@@ -520,7 +642,7 @@ fn parse_head(bytes: &[u8], file_len: u64, path: &str) -> Result<Head, LibraryEr
             supported: FORMAT_VERSION,
         });
     }
-    if version < FORMAT_VERSION {
+    if version < OLDEST_READ_VERSION {
         return Err(LibraryError::OldVersion {
             path: p(),
             found: version,
@@ -528,6 +650,7 @@ fn parse_head(bytes: &[u8], file_len: u64, path: &str) -> Result<Head, LibraryEr
         });
     }
     let head = Head {
+        version,
         fingerprint: bytes[12..44].try_into().expect("32 bytes"),
         index_len: u64::from_le_bytes(bytes[44..52].try_into().expect("8 bytes")),
         index_checksum: bytes[52..84].try_into().expect("32 bytes"),
@@ -552,7 +675,7 @@ fn parse_index(head: &Head, bytes: &[u8], file_len: u64, path: &str) -> Result<I
         return Err(LibraryError::Checksum { path: p() });
     }
     let decode = |message: String| LibraryError::Decode { path: p(), message };
-    let index: Index = decode_section(bytes).map_err(|e| decode(one_line(e)))?;
+    let index = decode_index(bytes, head.version).map_err(|e| decode(one_line(e)))?;
     if index.robot_fingerprint != head.fingerprint {
         return Err(decode("header and index disagree on the robot".into()));
     }
@@ -618,6 +741,7 @@ fn decode_entry(path: &str, i: usize, r: &Record, bytes: &[u8]) -> Result<Entry,
         solve: o.solve,
         trajectory: body.trajectory,
         intervals: body.intervals,
+        optimality: o.optimality,
     })
 }
 
@@ -627,9 +751,14 @@ fn decode_entry(path: &str, i: usize, r: &Record, bytes: &[u8]) -> Result<Entry,
 /// [`to_bytes`] is this over a library's index and payloads; tests and the fuzz target use
 /// it to build hostile indexes that pass the checksum and so reach the decoder.
 pub fn frame(fingerprint: &[u8; 32], index: &[u8], payloads: &[u8]) -> Vec<u8> {
+    frame_version(FORMAT_VERSION, fingerprint, index, payloads)
+}
+
+/// [`frame`] with the header's format version given.
+fn frame_version(version: u32, fingerprint: &[u8; 32], index: &[u8], payloads: &[u8]) -> Vec<u8> {
     let mut out = Vec::with_capacity(HEADER_LEN + index.len() + payloads.len());
     out.extend_from_slice(&MAGIC);
-    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&version.to_le_bytes());
     out.extend_from_slice(fingerprint);
     out.extend_from_slice(&(index.len() as u64).to_le_bytes());
     out.extend_from_slice(blake3::hash(index).as_bytes());
@@ -641,22 +770,24 @@ pub fn frame(fingerprint: &[u8; 32], index: &[u8], payloads: &[u8]) -> Vec<u8> {
 /// Repairs every checksum and length of `bytes` so that its contents reach the decoders:
 /// the index length (cut to what the file holds) and checksum, and, when the index decodes,
 /// each entry's offset, length (cut to what is left; the last entry takes the rest) and
-/// checksum. Bytes without a header become a bare index.
+/// checksum. Bytes without a header become a bare index of the current version; a header's
+/// version is kept (a version-2 index is re-encoded in its own layout).
 ///
 /// For the fuzz target and tests: checksums reject almost every mutation before a decoder
 /// sees it.
 pub fn reseal(bytes: &[u8]) -> Vec<u8> {
-    let (fingerprint, index, payloads) = if bytes.len() >= HEADER_LEN && bytes[..8] == MAGIC {
+    let (version, fingerprint, index, payloads) = if bytes.len() >= HEADER_LEN && bytes[..8] == MAGIC {
+        let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
         let fp: [u8; 32] = bytes[12..44].try_into().expect("32 bytes");
         let claim = u64::from_le_bytes(bytes[44..52].try_into().expect("8 bytes"));
         let rest = &bytes[HEADER_LEN..];
         let len = usize::try_from(claim).unwrap_or(usize::MAX).min(rest.len());
-        (fp, &rest[..len], &rest[len..])
+        (version, fp, &rest[..len], &rest[len..])
     } else {
-        ([0; 32], bytes, &[][..])
+        (FORMAT_VERSION, [0; 32], bytes, &[][..])
     };
-    let Ok(mut idx) = decode_section::<Index>(index) else {
-        return frame(&fingerprint, index, payloads);
+    let Ok(mut idx) = decode_index(index, version) else {
+        return frame_version(version, &fingerprint, index, payloads);
     };
     let total = payloads.len() as u64;
     let mut offset = 0u64;
@@ -670,8 +801,8 @@ pub fn reseal(bytes: &[u8]) -> Vec<u8> {
         r.checksum = *blake3::hash(&payloads[offset as usize..(offset + len) as usize]).as_bytes();
         offset += len;
     }
-    let index = encode(&idx);
-    frame(&fingerprint, &index, payloads)
+    let index = encode_index(idx, version);
+    frame_version(version, &fingerprint, &index, payloads)
 }
 
 /// Serialises a library to bytes (header, index, entry payloads).
@@ -760,6 +891,7 @@ pub struct LibraryFile {
     // a Mutex, not `&mut self`: reading an entry is a seek and a read on one cursor
     file: Mutex<std::fs::File>,
     payload_start: u64,
+    version: u32,
     index: Index,
 }
 
@@ -789,6 +921,7 @@ impl LibraryFile {
             path: shown_path,
             file: Mutex::new(file),
             payload_start: HEADER_LEN as u64 + head.index_len,
+            version: head.version,
             index,
         })
     }
@@ -816,7 +949,12 @@ impl LibraryFile {
         &self.path
     }
 
-    /// Robot name.
+    /// The file's format version (2 or 3).
+    pub fn version(&self) -> u32 {
+        self.version
+    }
+
+    /// The robot name stored in the file.
     pub fn robot_name(&self) -> &str {
         &self.index.robot_name
     }
@@ -992,6 +1130,7 @@ mod tests {
                 tau: vec![[1.0; 3]; nodes],
             }),
             intervals: Vec::new(),
+            optimality: crate::Optimality::default(),
         }
     }
 
@@ -1080,6 +1219,32 @@ mod tests {
             from_bytes(&b, "t.lib"),
             Err(LibraryError::EntryChecksum { index: 2, .. })
         ));
+    }
+
+    /// A version-2 file (the layout before the optimality records) still loads, its entries
+    /// with the default optimality (not checked, no starts), and `reseal` keeps its version.
+    #[test]
+    fn a_version_2_file_loads_without_the_optimality() {
+        let mut lib = library();
+        lib.entries[0].optimality = crate::Optimality {
+            second_order: crate::SecondOrder::LocalMinimum,
+            starts: Vec::new(),
+            winner: None,
+        };
+        let v3 = to_bytes(&lib);
+        let head = parse_head(&v3, v3.len() as u64, "x").unwrap();
+        let start = HEADER_LEN + head.index_len as usize;
+        let index = parse_index(&head, &v3[HEADER_LEN..start], v3.len() as u64, "x").unwrap();
+        let v2 = frame_version(2, &lib.robot_fingerprint, &encode_index(index, 2), &v3[start..]);
+        assert!(v2.len() < v3.len());
+        let back = from_bytes(&v2, "old.lib").unwrap();
+        let mut expected = lib.clone();
+        expected.entries[0].optimality = crate::Optimality::default();
+        assert_eq!(back, expected);
+        assert_eq!(file_version(&reseal(&v2)), Some(2));
+        assert_eq!(reseal(&v2), v2, "a sound version-2 file reseals to itself");
+        // written again, it is version 3
+        assert_eq!(file_version(&to_bytes(&back)), Some(FORMAT_VERSION));
     }
 
     #[test]

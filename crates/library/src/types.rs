@@ -49,6 +49,147 @@ pub enum EntryStatus {
     },
 }
 
+/// The second-order check of a stored solution (issue 18; `sqp::second_order`): whether the
+/// reduced Hessian of the Lagrangian on the strongly active constraints is positive definite.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum SecondOrder {
+    /// Not checked: a failed solve, or an entry of format version 2 (baked before the check
+    /// was stored).
+    #[default]
+    NotChecked,
+    /// A strict local minimum (the second-order sufficient condition holds).
+    LocalMinimum,
+    /// A saddle point: a direction of negative curvature in the null space of the active
+    /// constraints. Never stored as solved.
+    Saddle,
+    /// Neither shown (a singular reduced Hessian or a degenerate active set).
+    Inconclusive,
+}
+
+impl SecondOrder {
+    /// The verdict in one word, as `ocp-bake info` prints it.
+    pub fn name(self) -> &'static str {
+        match self {
+            SecondOrder::NotChecked => "not-checked",
+            SecondOrder::LocalMinimum => "local-minimum",
+            SecondOrder::Saddle => "saddle",
+            SecondOrder::Inconclusive => "inconclusive",
+        }
+    }
+}
+
+/// An axis of a bake spec's `[[grid]]`, along which two entries are neighbours.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum GridAxis {
+    /// The motion time `tf`.
+    Tf,
+    /// The cost.
+    Cost,
+    /// `end_dx`.
+    Dx,
+    /// `end_dy`.
+    Dy,
+    /// `end_dphi`.
+    Dphi,
+    /// `end_velocity_scale`.
+    Vs,
+}
+
+impl GridAxis {
+    /// The axis as entry names spell it (`tf`, `cost`, `dx`, `dy`, `dphi`, `vs`).
+    pub fn name(self) -> &'static str {
+        match self {
+            GridAxis::Tf => "tf",
+            GridAxis::Cost => "cost",
+            GridAxis::Dx => "dx",
+            GridAxis::Dy => "dy",
+            GridAxis::Dphi => "dphi",
+            GridAxis::Vs => "vs",
+        }
+    }
+}
+
+/// Where a solve of the multi-start began.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Start {
+    /// docs/method.md §3's initial guess (linear states, zero torques).
+    Spec,
+    /// The solution, from docs/method.md §3's guess, of the grid neighbour one step along
+    /// `axis` (`step` -1: the previous value of that list, +1: the next), time-scaled to this
+    /// entry's tf and shifted onto its boundary states.
+    Neighbour {
+        /// The axis the neighbour differs in.
+        axis: GridAxis,
+        /// -1 or +1.
+        step: i8,
+    },
+}
+
+impl std::fmt::Display for Start {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Start::Spec => f.write_str("spec"),
+            Start::Neighbour { axis, step } => {
+                write!(f, "{}{}", axis.name(), if *step < 0 { '-' } else { '+' })
+            }
+        }
+    }
+}
+
+/// One start of the multi-start and what its solve reached.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StartRecord {
+    /// Where it began.
+    pub start: Start,
+    /// Whether the solve is a candidate: converged to docs/method.md §3's tolerances and not a
+    /// saddle. (A neighbour whose own solve failed gives no start and is not listed.)
+    pub solved: bool,
+    /// The objective reached (NaN when the solve did not get that far).
+    pub objective: f64,
+    /// SQP iterations of this solve.
+    pub sqp_iterations: u32,
+    /// Its second-order check.
+    pub second_order: SecondOrder,
+}
+
+/// What the bake knows of how good an entry's optimum is (issue 18): the second-order check of
+/// the stored solution and every start of the multi-start.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Optimality {
+    /// The second-order check of the stored solution.
+    pub second_order: SecondOrder,
+    /// Every start tried, in the spec's fixed order (docs/method.md §3's guess first, then the
+    /// grid neighbours in spec order); empty for an entry of format version 2.
+    pub starts: Vec<StartRecord>,
+    /// Index into `starts` of the solution stored (the lowest objective, ties to the earlier
+    /// start); `None` when no start is a candidate, or not recorded.
+    pub winner: Option<u32>,
+}
+
+impl Optimality {
+    /// The start whose solution is stored.
+    pub fn winning_start(&self) -> Option<&StartRecord> {
+        self.winner.and_then(|w| self.starts.get(w as usize))
+    }
+
+    /// SQP iterations of the solve from docs/method.md §3's guess (the cost without warm
+    /// starts), when recorded.
+    pub fn spec_iterations(&self) -> Option<u32> {
+        self.starts
+            .iter()
+            .find(|s| s.start == Start::Spec)
+            .map(|s| s.sqp_iterations)
+    }
+
+    /// SQP iterations of the warm starts (from neighbours' solutions): their count and sum.
+    pub fn warm_iterations(&self) -> (usize, u64) {
+        self.starts
+            .iter()
+            .filter(|s| s.start != Start::Spec)
+            .fold((0, 0), |(n, sum), s| (n + 1, sum + u64::from(s.sqp_iterations)))
+    }
+}
+
 /// One baked OCP and its solution.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Entry {
@@ -67,6 +208,9 @@ pub struct Entry {
     pub trajectory: Option<Trajectory>,
     /// Per-interval precomputation, one per interval of `trajectory` (empty when failed).
     pub intervals: Vec<IntervalSummary>,
+    /// The second-order check and the multi-start (format version 3; default when read
+    /// from version 2).
+    pub optimality: Optimality,
 }
 
 /// Cells per turn, per axis, of [`WorkspaceConstants::m_inv_table`], the table of local
@@ -218,6 +362,8 @@ pub struct EntryOutline {
     pub solve: SolveRecord,
     /// Whether the entry stores a trajectory.
     pub has_trajectory: bool,
+    /// The second-order check and the multi-start (see [`Entry::optimality`]).
+    pub optimality: Optimality,
 }
 
 impl EntryOutline {
@@ -230,6 +376,7 @@ impl EntryOutline {
             status: entry.status.clone(),
             solve: entry.solve.clone(),
             has_trajectory: entry.trajectory.is_some(),
+            optimality: entry.optimality.clone(),
         }
     }
 

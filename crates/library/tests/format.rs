@@ -8,6 +8,42 @@ fn arm() -> robot::Planar3 {
     robot::Planar3::from_spec(&robot::RobotSpec::from_file(&p).unwrap())
 }
 
+/// An optimality record with every kind of start and verdict, so the round trip covers them.
+fn sample_optimality() -> Optimality {
+    let start = |start, solved, objective, so| StartRecord {
+        start,
+        solved,
+        objective,
+        sqp_iterations: 17,
+        second_order: so,
+    };
+    Optimality {
+        second_order: SecondOrder::LocalMinimum,
+        starts: vec![
+            start(Start::Spec, true, 3.5, SecondOrder::LocalMinimum),
+            start(
+                Start::Neighbour {
+                    axis: GridAxis::Tf,
+                    step: -1,
+                },
+                false,
+                3.75,
+                SecondOrder::Saddle,
+            ),
+            start(
+                Start::Neighbour {
+                    axis: GridAxis::Vs,
+                    step: 1,
+                },
+                true,
+                3.25,
+                SecondOrder::Inconclusive,
+            ),
+        ],
+        winner: Some(2),
+    }
+}
+
 fn sample_library() -> Library {
     let arm = arm();
     let traj = Trajectory {
@@ -51,6 +87,11 @@ fn sample_library() -> Library {
         },
         trajectory: ok.then(|| traj.clone()),
         intervals: if ok { vec![summary.clone(); 2] } else { vec![] },
+        optimality: if ok {
+            sample_optimality()
+        } else {
+            Optimality::default()
+        },
     };
     Library {
         robot_name: arm.name.clone(),
@@ -276,7 +317,7 @@ fn a_version_1_file_is_refused_with_the_fix() {
     assert!(matches!(e, LibraryError::OldVersion { found: 1, .. }), "{e}");
     assert_eq!(
         e.to_string(),
-        "old.lib: library format version 1 is no longer read (this build reads version 2); re-bake it with `ocp-bake`"
+        "old.lib: library format version 1 is no longer read (this build reads versions 2 to 3); re-bake it with `ocp-bake`"
     );
     let (_d, p) = tmp("old.lib");
     std::fs::write(&p, &b).unwrap();

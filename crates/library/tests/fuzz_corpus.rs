@@ -213,6 +213,7 @@ fn hostile_length_fields_behind_a_valid_checksum_allocate_nothing_large() {
                 tau: vec![],
             }),
             intervals: vec![],
+            optimality: Default::default(),
         }],
         constants: None,
     };

@@ -1,13 +1,16 @@
-//! `ocp-bake check LIB --config SPEC [--sample K]`: re-solve entries and fail on drift
-//! ([`bake::check`](::bake::check)). This is how CI guards the committed libraries against
-//! changes of the solver, the model or the spec that were not followed by a re-bake.
+//! `ocp-bake check LIB --config SPEC [--sample K] [--optimality]`: re-solve entries and fail on
+//! drift ([`bake::check`](::bake::check)). This is how CI guards the committed libraries against
+//! changes of the solver, the model or the spec that were not followed by a re-bake. With
+//! `--optimality`, the entries are re-solved from every start (the bake's and the neighbours'
+//! stored solutions) and fail when a stored one is worse than the best found.
 
 use super::interrupt::Interrupt;
 use super::run::{SolverLimits, Terminal, jobs_or_default};
 use crate::common::{CliError, EXIT_FAILED, EXIT_OK, note, one_line, print_err, print_out, shown};
 use crate::outln;
+use ::bake::check::TOL_OPTIMALITY_REL;
 use ::bake::output::spread_sample;
-use ::bake::{AnySpec, check_entries, check_structure};
+use ::bake::{AnySpec, check_entries, check_optimality, check_structure};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -21,7 +24,12 @@ Drift tolerances (exit 3 when any is exceeded):
   boundary states  stored first/last node within 1e-7 of the spec's start/end (docs/method.md §3: 1e-8 when solved)
   status           solved/failed as stored (failure reasons may differ in words)
   summaries        stored interval summaries within 1e-9 (relative) of ones recomputed from the stored trajectory
-Also exit 3 when the library's robot, entry names, order or problem hashes differ from the spec.")]
+Also exit 3 when the library's robot, entry names, order or problem hashes differ from the spec.
+
+--optimality (planar3 libraries): each sampled entry is re-solved from every start: the
+bake's multi-start (the spec's guess and each grid neighbour's solution from it) and each
+neighbour's stored solution; exit 3 when a stored objective exceeds the best found by more
+than 1e-6 relative, or a failed entry is solved from some start.")]
 pub struct CheckArgs {
     /// Library file to check.
     #[arg(value_name = "LIB")]
@@ -35,6 +43,10 @@ pub struct CheckArgs {
     /// Entries solved in parallel [default: the number of available cores].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
     pub jobs: Option<u16>,
+    /// Re-solve from every start and fail when a stored entry is worse than the best found
+    /// (instead of the drift check).
+    #[arg(long)]
+    pub optimality: bool,
     #[command(flatten)]
     pub limits: SolverLimits,
 }
@@ -44,6 +56,12 @@ pub fn run(args: &CheckArgs) -> Result<i32, CliError> {
     super::guard::input_files(&[("--config", &args.config), ("LIB", &args.library)])?;
     let mut spec = match AnySpec::from_file(&args.config)? {
         AnySpec::Task(s) => s,
+        AnySpec::Joint(_) if args.optimality => {
+            return Err(CliError::input(format!(
+                "--optimality: {} is a joint-space spec, whose bake has no multi-start; check it without --optimality",
+                args.config.display()
+            )));
+        }
         AnySpec::Joint(s) => return super::joint::check(args, s),
     };
     args.limits.apply(&mut spec);
@@ -78,6 +96,59 @@ pub fn run(args: &CheckArgs) -> Result<i32, CliError> {
     // Nothing to keep from a stopped check: stop at once, writing nothing.
     let interrupt = Interrupt::install();
     let mut progress = Terminal::new("check", interrupt.clone());
+    if args.optimality {
+        let Some(checks) = check_optimality(&lib, &spec, &picks, jobs, interrupt.cancel(), &mut progress)?
+        else {
+            let signal = interrupt.signal().unwrap_or(super::interrupt::Signal::Interrupt);
+            return Err(CliError {
+                code: signal.exit_code(),
+                message: format!(
+                    "check of {lib_name} interrupted by {}; nothing was written",
+                    signal.name()
+                ),
+            });
+        };
+        interrupt.release();
+        let mut worse = 0;
+        let mut out = String::new();
+        for c in &checks {
+            match &c.failure {
+                None => outln!(
+                    out,
+                    "ok     {} (stored {}, best {} from start {}; {} of {} starts solved)",
+                    shown(&c.name),
+                    c.stored,
+                    c.best,
+                    if c.best_start.is_empty() {
+                        "-"
+                    } else {
+                        &c.best_start
+                    },
+                    c.solved,
+                    c.tried
+                ),
+                Some(why) => {
+                    worse += 1;
+                    outln!(out, "WORSE  {}: {}", shown(&c.name), one_line(why));
+                }
+            }
+        }
+        if worse > 0 {
+            print_out(&out, "the optimality report")?;
+            return fail(format!(
+                "{worse} of {} re-solved entries are worse than the best start found (tolerance {TOL_OPTIMALITY_REL:.0e} relative); re-bake it",
+                picks.len()
+            ));
+        }
+        outln!(
+            out,
+            "optimality check passed: {} of {} entries within {TOL_OPTIMALITY_REL:.0e} (relative) of the best start found",
+            picks.len(),
+            lib.entries.len()
+        );
+        print_out(&out, "the check's report (verdict: passed)")?;
+        return Ok(EXIT_OK);
+    }
     let Some(checks) = check_entries(&lib, &spec, &picks, jobs, interrupt.cancel(), &mut progress)? else {
         let signal = interrupt.signal().unwrap_or(super::interrupt::Signal::Interrupt);
         return Err(CliError {

@@ -3,7 +3,7 @@
 use crate::common::{CliError, EXIT_OK, fmt_num, print_out, shown};
 use crate::outln;
 use clap::Args;
-use library::{Entry, EntryStatus};
+use library::{Entry, EntryStatus, Optimality, Start, StartRecord};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -20,6 +20,55 @@ pub struct InfoArgs {
 
 fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn start_json(s: &Start) -> serde_json::Value {
+    match s {
+        Start::Spec => json!({"kind": "spec"}),
+        Start::Neighbour { axis, step } => json!({"kind": "neighbour", "axis": axis.name(), "step": step}),
+    }
+}
+
+fn optimality_json(o: &Optimality) -> serde_json::Value {
+    let (warm_n, warm_sum) = o.warm_iterations();
+    json!({
+        "second_order": o.second_order.name(),
+        "winner": o.winning_start().map(|s| s.start.to_string()),
+        "sqp_iterations_spec_start": o.spec_iterations(),
+        "warm_starts": warm_n,
+        "sqp_iterations_warm_starts": warm_sum,
+        "starts": o.starts.iter().map(|s: &StartRecord| json!({
+            "start": start_json(&s.start),
+            "name": s.start.to_string(),
+            "solved": s.solved,
+            "objective": s.objective,
+            "sqp_iterations": s.sqp_iterations,
+            "second_order": s.second_order.name(),
+        })).collect::<Vec<_>>(),
+    })
+}
+
+/// The entry's multi-start in a few words: the winning start, the iterations from the spec's
+/// guess and the mean of the warm starts'.
+fn starts_words(o: &Optimality) -> String {
+    if o.starts.is_empty() {
+        return "-".into();
+    }
+    let won = o
+        .winning_start()
+        .map_or("none".to_string(), |s| s.start.to_string());
+    let spec = o.spec_iterations().map_or("-".to_string(), |n| n.to_string());
+    let (n, sum) = o.warm_iterations();
+    let warm = if n == 0 {
+        "-".to_string()
+    } else {
+        format!("{:.1}", sum as f64 / n as f64)
+    };
+    format!(
+        "{won} ({}/{}) {spec}/{warm}",
+        o.starts.iter().filter(|s| s.solved).count(),
+        o.starts.len()
+    )
 }
 
 fn entry_json(e: &Entry) -> serde_json::Value {
@@ -45,6 +94,7 @@ fn entry_json(e: &Entry) -> serde_json::Value {
         "kkt_residual": e.solve.kkt_residual,
         "nodes": e.trajectory.as_ref().map_or(0, |t| t.t.len()),
         "interval_summaries": e.intervals.len(),
+        "optimality": optimality_json(&e.optimality),
     })
 }
 
@@ -56,16 +106,40 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
     }
     // The header and the index first (what `deform` reads), then the entries: a file that is
     // no library is refused after its first bytes, whatever its size.
-    let lib = library::LibraryFile::open(&args.library)
-        .and_then(library::LibraryFile::into_library)
-        .map_err(|e| CliError::input(e.to_string()))?;
-    // open() refuses every other version
-    let version = library::format::FORMAT_VERSION;
+    let file = library::LibraryFile::open(&args.library).map_err(|e| CliError::input(e.to_string()))?;
+    let version = file.version();
+    let lib = file.into_library().map_err(|e| CliError::input(e.to_string()))?;
     let solved = lib
         .entries
         .iter()
         .filter(|e| e.status == EntryStatus::Solved)
         .count();
+    let so = |v: library::SecondOrder| {
+        lib.entries
+            .iter()
+            .filter(|e| e.optimality.second_order == v)
+            .count()
+    };
+    let verified = so(library::SecondOrder::LocalMinimum);
+    let (spec_iters, spec_n) = lib
+        .entries
+        .iter()
+        .filter_map(|e| e.optimality.spec_iterations())
+        .fold((0u64, 0usize), |(s, n), k| (s + u64::from(k), n + 1));
+    let (warm_iters, warm_n) = lib.entries.iter().fold((0u64, 0usize), |(s, n), e| {
+        let (k, sum) = e.optimality.warm_iterations();
+        (s + sum, n + k)
+    });
+    let won_warm = lib
+        .entries
+        .iter()
+        .filter(|e| {
+            e.optimality
+                .winning_start()
+                .is_some_and(|s| s.start != Start::Spec)
+        })
+        .count();
+    let mean = |s: u64, n: usize| (n > 0).then(|| s as f64 / n as f64);
     if args.json {
         let doc = json!({
             "file": args.library.display().to_string(),
@@ -74,6 +148,19 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
             "robot_fingerprint": hex(&lib.robot_fingerprint),
             "solved": solved,
             "failed": lib.entries.len() - solved,
+            "second_order": {
+                "local_minimum": verified,
+                "inconclusive": so(library::SecondOrder::Inconclusive),
+                "saddle": so(library::SecondOrder::Saddle),
+                "not_checked": so(library::SecondOrder::NotChecked),
+            },
+            "multistart": {
+                "won_by_warm_start": won_warm,
+                "spec_start_solves": spec_n,
+                "mean_sqp_iterations_spec_start": mean(spec_iters, spec_n),
+                "warm_start_solves": warm_n,
+                "mean_sqp_iterations_warm_start": mean(warm_iters, warm_n),
+            },
             "entries": lib.entries.iter().map(entry_json).collect::<Vec<_>>(),
         });
         let mut text = serde_json::to_string_pretty(&doc).map_err(|e| CliError::internal(e.to_string()))?;
@@ -100,6 +187,20 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
         lib.entries.len(),
         lib.entries.len() - solved
     );
+    outln!(
+        o,
+        "second-order check: {verified} local minima, {} inconclusive, {} saddles, {} not checked",
+        so(library::SecondOrder::Inconclusive),
+        so(library::SecondOrder::Saddle),
+        so(library::SecondOrder::NotChecked)
+    );
+    let per = |s: u64, n: usize| mean(s, n).map_or("-".to_string(), |m| format!("{m:.1}"));
+    outln!(
+        o,
+        "multi-start: {won_warm} entries won by a warm start; SQP iterations per solve {} from the spec's guess ({spec_n} solves), {} from a neighbour's solution ({warm_n} solves)",
+        per(spec_iters, spec_n),
+        per(warm_iters, warm_n)
+    );
     let w = lib
         .entries
         .iter()
@@ -109,7 +210,7 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
         .max(5);
     outln!(
         o,
-        "{:<w$}  {:>5} {:>4} {:<20} {:<34} {:<7} {:>13} {:>10} {:>10}",
+        "{:<w$}  {:>5} {:>4} {:<20} {:<34} {:<7} {:>13} {:>10} {:>10}  {:<13} start (solved/tried) iters spec/warm",
         "entry",
         "tf",
         "N",
@@ -118,7 +219,8 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
         "status",
         "objective",
         "max defect",
-        "KKT rel"
+        "KKT rel",
+        "2nd order",
     );
     for e in &lib.entries {
         let p = &e.problem;
@@ -135,7 +237,7 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
         };
         outln!(
             o,
-            "{:<w$}  {:>5} {:>4} {:<20} {:<34} {st:<7} {:>13} {:>10} {:>10}",
+            "{:<w$}  {:>5} {:>4} {:<20} {:<34} {st:<7} {:>13} {:>10} {:>10}  {:<13} {}",
             shown(&e.name),
             p.tf,
             p.intervals,
@@ -144,6 +246,8 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
             fmt_num(e.solve.objective, 6),
             format!("{:.2e}", e.solve.max_defect),
             format!("{:.2e}", e.solve.kkt_residual),
+            e.optimality.second_order.name(),
+            starts_words(&e.optimality),
         );
         if let EntryStatus::Failed { reason } = &e.status {
             outln!(o, "{:<w$}  reason: {}", "", shown(reason));
