@@ -328,9 +328,16 @@ pub fn check_optimality(
             ))
         } else {
             let rel = (stored_j - best_j) / best_j.abs().max(f64::MIN_POSITIVE);
+            // A neighbour's stored solution is a start the bake does not try, so a re-bake
+            // reproduces such an entry: say so rather than advise one.
+            let fix = if best_start.starts_with("stored") {
+                "a start beyond the bake's multi-start (a neighbour's stored solution) finds the better optimum, so a re-bake keeps this entry"
+            } else {
+                "the bake's own starts reach lower now; re-bake it"
+            };
             (rel > TOL_OPTIMALITY_REL).then(|| {
                 format!(
-                    "stored objective {stored_j} is worse than {best_j} from start {best_start} by {rel:.2e} relative (> {TOL_OPTIMALITY_REL:.0e}); re-bake it"
+                    "stored objective {stored_j} is worse than {best_j} from start {best_start} by {rel:.2e} relative (> {TOL_OPTIMALITY_REL:.0e}); {fix}"
                 )
             })
         };

@@ -136,7 +136,7 @@ pub fn run(args: &CheckArgs) -> Result<i32, CliError> {
         if worse > 0 {
             print_out(&out, "the optimality report")?;
             return fail(format!(
-                "{worse} of {} re-solved entries are worse than the best start found (tolerance {TOL_OPTIMALITY_REL:.0e} relative); re-bake it",
+                "{worse} of {} re-solved entries are worse than the best start found (tolerance {TOL_OPTIMALITY_REL:.0e} relative; see above)",
                 picks.len()
             ));
         }
