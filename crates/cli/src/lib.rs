@@ -7,4 +7,5 @@
 pub mod bake;
 pub mod common;
 pub mod deform_cmd;
+pub mod plot_panel;
 pub mod robot_cmd;

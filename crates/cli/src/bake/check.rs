@@ -92,14 +92,7 @@ pub fn run(args: &CheckArgs) -> Result<i32, CliError> {
     if args.optimality {
         let Some(checks) = check_optimality(&lib, &spec, &picks, jobs, interrupt.cancel(), &mut progress)?
         else {
-            let signal = interrupt.signal().unwrap_or(super::interrupt::Signal::Interrupt);
-            return Err(CliError {
-                code: signal.exit_code(),
-                message: format!(
-                    "check of {lib_name} interrupted by {}; nothing was written",
-                    signal.name()
-                ),
-            });
+            return Err(interrupted(&interrupt, &lib_name));
         };
         interrupt.release();
         let mut worse = 0;
@@ -146,17 +139,22 @@ pub fn run(args: &CheckArgs) -> Result<i32, CliError> {
         return Ok(EXIT_OK);
     }
     let Some(checks) = check_entries(&lib, &spec, &picks, jobs, interrupt.cancel(), &mut progress)? else {
-        let signal = interrupt.signal().unwrap_or(super::interrupt::Signal::Interrupt);
-        return Err(CliError {
-            code: signal.exit_code(),
-            message: format!(
-                "check of {lib_name} interrupted by {}; nothing was written",
-                signal.name()
-            ),
-        });
+        return Err(interrupted(&interrupt, &lib_name));
     };
     interrupt.release();
     report(&lib_name, &checks, lib.entries.len())
+}
+
+/// The error of a check stopped by a signal (its exit code is the signal's); nothing is written.
+pub fn interrupted(interrupt: &Interrupt, lib_name: &str) -> CliError {
+    let signal = interrupt.signal().unwrap_or(super::interrupt::Signal::Interrupt);
+    CliError {
+        code: signal.exit_code(),
+        message: format!(
+            "check of {lib_name} interrupted by {}; nothing was written",
+            signal.name()
+        ),
+    }
 }
 
 /// The failed verdict of a check: one line on stderr and exit 1 (exit 1 as well, with its own

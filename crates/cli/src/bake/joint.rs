@@ -133,14 +133,7 @@ pub fn check(args: &CheckArgs, mut spec: JointSpec) -> Result<i32, CliError> {
     let mut progress = Terminal::new("check", interrupt.clone());
     let Some(checks) = check_joint_entries(&lib, &spec, &picks, jobs, interrupt.cancel(), &mut progress)?
     else {
-        let signal = interrupt.signal().unwrap_or(super::interrupt::Signal::Interrupt);
-        return Err(CliError {
-            code: signal.exit_code(),
-            message: format!(
-                "check of {lib_name} interrupted by {}; nothing was written",
-                signal.name()
-            ),
-        });
+        return Err(super::check::interrupted(&interrupt, &lib_name));
     };
     interrupt.release();
     super::check::report(&lib_name, &checks, lib.entries.len())

@@ -7,13 +7,13 @@
 
 use super::plot::PlotArgs;
 use crate::common::{CliError, EXIT_OK, entry_index, fmt_num, print_out, shown, write_atomic};
+use crate::plot_panel::panel;
 use library::EntryStatus;
 use library::format::joint as jformat;
 use plotters::prelude::*;
 
 const CURVE: RGBColor = RGBColor(30, 90, 200);
 const NODE: RGBColor = RGBColor(200, 40, 40);
-const LIMIT: RGBColor = RGBColor(0, 0, 0);
 
 /// Points per interval of the dense Hermite curves.
 const PER_INTERVAL: usize = 8;
@@ -111,64 +111,6 @@ fn hermite(t: &[f64], y: &[f64], m: &[f64]) -> Vec<(f64, f64)> {
     out
 }
 
-/// One panel: a curve, optional node dots, and the limits `lo`, `hi` (a non-finite one is not
-/// drawn: a continuous joint has no position limit).
-#[allow(clippy::too_many_arguments)]
-fn panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
-    caption: String,
-    y_desc: &str,
-    tf: f64,
-    curve: &[(f64, f64)],
-    nodes: Option<&[(f64, f64)]>,
-    (lo, hi): (f64, f64),
-) -> Result<(), Box<dyn std::error::Error>>
-where
-    DB::ErrorType: 'static,
-{
-    let mut v_lo = curve.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
-    let mut v_hi = curve.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
-    for l in [lo, hi] {
-        if l.is_finite() {
-            v_lo = v_lo.min(l);
-            v_hi = v_hi.max(l);
-        }
-    }
-    if v_lo.partial_cmp(&v_hi) != Some(std::cmp::Ordering::Less) {
-        (v_lo, v_hi) = (v_lo - 1.0, v_hi + 1.0);
-    }
-    let pad = 0.08 * (v_hi - v_lo);
-    let mut chart = ChartBuilder::on(area)
-        .caption(caption, ("sans-serif", 14))
-        .margin(8)
-        .x_label_area_size(30)
-        .y_label_area_size(50)
-        .build_cartesian_2d(0.0..tf, (v_lo - pad)..(v_hi + pad))?;
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
-        .light_line_style(RGBColor(238, 238, 238))
-        .bold_line_style(RGBColor(215, 215, 215))
-        .x_desc("t (s)")
-        .y_desc(y_desc)
-        .x_label_formatter(&|v| format!("{v:.1}"))
-        .y_label_formatter(&|v| {
-            let v = if v.abs() < 1e-9 { 0.0 } else { *v };
-            format!("{v:.1}")
-        })
-        .draw()?;
-    for l in [lo, hi] {
-        if l.is_finite() {
-            chart.draw_series(LineSeries::new(vec![(0.0, l), (tf, l)], LIMIT.stroke_width(2)))?;
-        }
-    }
-    chart.draw_series(LineSeries::new(curve.iter().copied(), CURVE.stroke_width(2)))?;
-    if let Some(nodes) = nodes {
-        chart.draw_series(nodes.iter().map(|&p| Circle::new(p, 2, NODE.filled())))?;
-    }
-    Ok(())
-}
-
 /// Peak |v| over the curve as a share of `limit` (for the caption), or its value alone.
 fn peak_caption(what: &str, curve: &[(f64, f64)], limit: f64, unit: &str) -> String {
     let peak = curve.iter().fold(0.0f64, |m, p| m.max(p.1.abs()));
@@ -235,9 +177,9 @@ fn draw(
             span,
             "q (rad)",
             tf,
-            &q_curve,
+            &[(q_curve, CURVE)],
             None,
-            (joint.q_min, joint.q_max),
+            &[joint.q_min, joint.q_max],
         )?;
         let qd_curve = hermite(&t.t, &qd, &qdd);
         panel(
@@ -245,9 +187,9 @@ fn draw(
             peak_caption(&format!("{name}: qdot"), &qd_curve, joint.v_max, "rad/s"),
             "qdot (rad/s)",
             tf,
-            &qd_curve,
+            &[(qd_curve.clone(), CURVE)],
             None,
-            (-joint.v_max, joint.v_max),
+            &[-joint.v_max, joint.v_max],
         )?;
         let tau_pts: Vec<(f64, f64)> = t.t.iter().copied().zip(tau.iter().copied()).collect();
         panel(
@@ -255,9 +197,9 @@ fn draw(
             peak_caption(&format!("{name}: tau"), &tau_pts, joint.tau_max, "N m"),
             "tau (N m)",
             tf,
-            &tau_pts,
-            Some(&tau_pts),
-            (-joint.tau_max, joint.tau_max),
+            &[(tau_pts.clone(), CURVE)],
+            Some((&tau_pts, NODE)),
+            &[-joint.tau_max, joint.tau_max],
         )?;
     }
     root.present()?;

@@ -5,6 +5,7 @@
 //! and the bound on |qdot| below v_max. Every limit is the robot file's.
 
 use crate::common::{CliError, fmt_num, shown, write_atomic};
+use crate::plot_panel::panel;
 use campaign::joint::JointComparison;
 use deform::JointReport;
 use plotters::prelude::*;
@@ -12,7 +13,6 @@ use std::path::Path;
 
 const SOUND: RGBColor = RGBColor(30, 90, 200);
 const SIMULATED: RGBColor = RGBColor(240, 140, 0);
-const LIMIT: RGBColor = RGBColor(0, 0, 0);
 
 const PANEL_W: u32 = 480;
 const ROW_H: u32 = 210;
@@ -43,60 +43,6 @@ pub fn draw(
             shown(&path.display().to_string())
         ))
     })
-}
-
-/// One panel of step series, each with its colour, and limit lines (non-finite ones skipped).
-fn panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
-    caption: String,
-    y_desc: &str,
-    t_h: f64,
-    series: &[(Vec<(f64, f64)>, RGBColor)],
-    limits: &[f64],
-) -> Result<(), Box<dyn std::error::Error>>
-where
-    DB::ErrorType: 'static,
-{
-    let values = series
-        .iter()
-        .flat_map(|(s, _)| s.iter().map(|p| p.1))
-        .chain(limits.iter().copied())
-        .filter(|v| v.is_finite());
-    let (mut lo, mut hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
-    if lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) {
-        (lo, hi) = (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0);
-    }
-    let pad = 0.08 * (hi - lo);
-    let mut chart = ChartBuilder::on(area)
-        .caption(caption, ("sans-serif", 14))
-        .margin(8)
-        .x_label_area_size(30)
-        .y_label_area_size(50)
-        .build_cartesian_2d(0.0..t_h, (lo - pad)..(hi + pad))?;
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
-        .light_line_style(RGBColor(238, 238, 238))
-        .bold_line_style(RGBColor(215, 215, 215))
-        .x_desc("t (s)")
-        .y_desc(y_desc)
-        .x_label_formatter(&|v| format!("{v:.2}"))
-        .y_label_formatter(&|v| {
-            let v = if v.abs() < 1e-9 { 0.0 } else { *v };
-            format!("{v:.1}")
-        })
-        .draw()?;
-    for &l in limits.iter().filter(|l| l.is_finite()) {
-        chart.draw_series(LineSeries::new(vec![(0.0, l), (t_h, l)], LIMIT.stroke_width(2)))?;
-    }
-    for (s, c) in series {
-        // a non-finite bound (not proven) is drawn at the panel's edge, where it reads as "off"
-        let clipped = s.iter().map(|&(t, v)| (t, v.clamp(lo - pad, hi + pad)));
-        chart.draw_series(LineSeries::new(clipped, c.stroke_width(2)))?;
-    }
-    Ok(())
 }
 
 fn draw_into(
@@ -159,6 +105,7 @@ fn draw_into(
             "tau (N m)",
             t_h,
             &torque,
+            None,
             &[-tau_max, tau_max],
         )?;
         panel(
@@ -174,6 +121,7 @@ fn draw_into(
                 (steps(r, |k| r.intervals[k].q_lo[j]), SOUND),
                 (steps(r, |k| r.intervals[k].q_hi[j]), SOUND),
             ],
+            None,
             &[q_min, q_max],
         )?;
         let qd_peak = r.intervals.iter().map(|iv| iv.qd_abs[j]).fold(0.0f64, f64::max);
@@ -187,6 +135,7 @@ fn draw_into(
             "|qdot| (rad/s)",
             t_h,
             &[(steps(r, |k| r.intervals[k].qd_abs[j]), SOUND)],
+            None,
             &[v_max],
         )?;
     }
