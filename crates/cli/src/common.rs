@@ -1,6 +1,6 @@
 //! What both binaries share: exit codes, one-line errors, parsing of number lists.
 
-pub use query::{fmt_num, shown};
+pub use query::{fmt_given, fmt_num, shown};
 use std::fmt;
 use std::path::Path;
 
@@ -169,17 +169,6 @@ pub fn parse_numbers<const N: usize>(flag: &str, text: &str) -> Result<[f64; N],
 /// Loads and validates a robot file.
 pub fn load_robot(path: &Path) -> Result<robot::Planar3, CliError> {
     Ok(query::load_robot(path)?)
-}
-
-/// Formats a number a user gave as short as it reads back (`1.2`, `0.0001`), switching to
-/// scientific form when it is huge or tiny (`1e300`, not 301 digits).
-pub fn fmt_given(v: f64) -> String {
-    let a = v.abs();
-    if v == 0.0 || (1e-4..1e6).contains(&a) || !v.is_finite() {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
-    }
 }
 
 /// Parses one finite number, e.g. `--time 1.0`; NaN and infinities are refused by name.

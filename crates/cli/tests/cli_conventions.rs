@@ -71,3 +71,33 @@ fn huge_numbers_are_printed_in_scientific_form() {
         }
     }
 }
+
+/// The same in the task-space mode's errors: an unreachable 1e300 goal and a 1e300 --rate were
+/// printed with all their digits (a 550-character line, a 1 072-character line).
+#[test]
+fn huge_numbers_in_errors_are_printed_in_scientific_form() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    for args in [
+        &["--goal=1e300,0.56,0.64,-0.53,0.66,0.03"][..],
+        &[
+            "--goal=-0.23,0.56,0.64,-0.53,0.66,0.03",
+            "--emit",
+            "/tmp/never-written.csv",
+            "--rate",
+            "1e300",
+        ][..],
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_deform"))
+            .args(["--library", "trajectories/planar3.lib"])
+            .args(args)
+            .current_dir(&root)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains("e300") && err.lines().all(|l| l.len() < 300),
+            "{args:?}: {err}"
+        );
+    }
+}

@@ -1,6 +1,6 @@
-//! `lte_motion`: the project from Python. Open a trajectory library ([`Library`]), deform its
-//! entries online with the sound torque check ([`Session`], [`Report`]), bake and check
-//! libraries offline ([`bake`], [`check`]), with numpy arrays for every series.
+//! `lte_motion`: the project from Python. Open a trajectory library (`Library`), deform its
+//! entries online with the sound torque check (`Session`, `Report`), bake and check
+//! libraries offline (`bake`, `check`: the Python names), with numpy arrays for every series.
 //!
 //! Nothing here computes: every answer comes from the crates the `deform` and `ocp-bake`
 //! binaries call (`deform::Session`, `query` for the header, the JSON document and the

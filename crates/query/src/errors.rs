@@ -18,7 +18,12 @@ fn flag_of(which: Boundary) -> &'static str {
 /// workspace are different problems with different fixes.
 pub fn pose_message(which: Boundary, pose: &[f64; 3], err: &IkError) -> String {
     let flag = flag_of(which);
-    let p = format!("({:.4} m, {:.4} m, {:.4} rad)", pose[0], pose[1], pose[2]);
+    let p = format!(
+        "({} m, {} m, {} rad)",
+        crate::fmt_num(pose[0], 4),
+        crate::fmt_num(pose[1], 4),
+        crate::fmt_num(pose[2], 4)
+    );
     match err {
         IkError::Unreachable {
             wrist_distance,
@@ -26,8 +31,9 @@ pub fn pose_message(which: Boundary, pose: &[f64; 3], err: &IkError) -> String {
             max_reach,
         } => format!(
             "{flag}: the {which} pose {p} is outside the reachable set: its wrist point (tip minus the last \
-             link along phi) is {wrist_distance:.4} m from the base but the arm reaches only \
-             [{min_reach:.4}, {max_reach:.4}] m; move the position or change phi"
+             link along phi) is {} m from the base but the arm reaches only \
+             [{min_reach:.4}, {max_reach:.4}] m; move the position or change phi",
+            crate::fmt_num(*wrist_distance, 4)
         ),
         IkError::OutsideWorkspace { q2, q2_min, q2_max } => format!(
             "{flag}: the {which} pose {p} is reachable but outside the workspace: it needs the elbow at \
@@ -84,8 +90,9 @@ pub fn deform_error(e: DeformError, entry: &str) -> QueryError {
             lo,
             hi,
         } => QueryError::input(format!(
-            "{}: the {which} {quantity} {value} of `{}` is outside its limits [{lo}, {hi}]; pick one inside",
+            "{}: the {which} {quantity} {} of `{}` is outside its limits [{lo}, {hi}]; pick one inside",
             joint_flag_of(which),
+            crate::fmt_given(value),
             shown(&joint)
         )),
         other @ (DeformError::BadTrajectory(_)

@@ -100,6 +100,17 @@ pub fn shown(name: &str) -> String {
     s
 }
 
+/// Formats a number a user gave as short as it reads back (`1.2`, `0.0001`), switching to
+/// scientific form when it is huge or tiny (`1e300`, not 301 digits).
+pub fn fmt_given(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || (1e-4..1e6).contains(&a) || !v.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// Formats a number for tables: fixed with `prec` decimals, or scientific when tiny or huge.
 pub fn fmt_num(v: f64, prec: usize) -> String {
     let a = v.abs();

@@ -35,9 +35,16 @@ impl SampleTimes {
             let bytes = rows * MAX_ROW_BYTES as f64;
             let max_rate = (MAX_EMIT_BYTES / MAX_ROW_BYTES).min(MAX_EMIT_ROWS as u64) as f64 / t_h;
             QueryError::input(format!(
-                "--rate {rate}: {rows:.0} rows over t_h = {t_h} s would make a file of up to {:.1} MiB, above \
+                "--rate {}: {} rows over t_h = {} s would make a file of up to {} MiB, above \
                  --emit's limit of {MAX_EMIT_ROWS:.0} rows and {} MiB; lower --rate (at most {max_rate:.0} Hz here)",
-                bytes / 1048576.0,
+                crate::fmt_given(rate),
+                if rows < 1e15 {
+                    format!("{rows:.0}")
+                } else {
+                    format!("{rows:e}")
+                },
+                crate::fmt_given(t_h),
+                crate::fmt_num(bytes / 1048576.0, 1),
                 MAX_EMIT_BYTES >> 20
             ))
         };
