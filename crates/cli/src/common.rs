@@ -171,6 +171,26 @@ pub fn load_robot(path: &Path) -> Result<robot::Planar3, CliError> {
     Ok(query::load_robot(path)?)
 }
 
+/// Lower-case hex of `bytes` (fingerprints and hashes in listings and files).
+pub fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// A finite f64 in the shortest form that reads back to the same value, as JSON prints it
+/// (`-3.018938434339382e-16`, not Rust's positional `-0.00000000000000030189...`).
+pub fn num(x: f64) -> String {
+    serde_json::Value::from(x).to_string()
+}
+
+/// A CSV field (RFC 4180): quoted when it holds a comma, a quote or a line break, quotes doubled.
+pub fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
 /// Parses one finite number, e.g. `--time 1.0`; NaN and infinities are refused by name.
 pub fn parse_number(flag: &str, text: &str) -> Result<f64, CliError> {
     let t = text.trim();

@@ -11,8 +11,9 @@
 //! entry into a temporary file renamed onto `-o` (or printed), so memory stays at one entry.
 //! Numbers are printed in the shortest form that reads back to the same f64.
 
-use super::joint::hex;
-use crate::common::{CliError, EXIT_OK, entry_index, refuse_same_file, shown, write_atomic_with};
+use crate::common::{
+    CliError, EXIT_OK, csv_field, entry_index, hex, num, refuse_same_file, shown, write_atomic_with,
+};
 use clap::{Args, ValueEnum};
 use library::format::joint as jformat;
 use library::{EntryStatus, JointLibrary, LibraryFile};
@@ -402,25 +403,9 @@ impl Head {
     }
 }
 
-/// A finite f64 in the shortest form that reads back to the same value, as the JSON prints it
-/// (`-3.018938434339382e-16`, not Rust's positional `-0.00000000000000030189...`). Stored
-/// trajectories are finite (the loader checks them).
-fn num(x: f64) -> String {
-    serde_json::Value::from(x).to_string()
-}
-
-/// A CSV field (RFC 4180): quoted when it holds a comma, a quote or a line break, quotes doubled.
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
 #[cfg(test)]
 mod tests {
-    use super::csv_field;
+    use crate::common::csv_field;
 
     #[test]
     fn csv_fields_are_quoted_only_when_needed() {

@@ -1,6 +1,6 @@
 //! `ocp-bake info LIB [--json]`: what a library holds.
 
-use crate::common::{CliError, EXIT_OK, fmt_num, print_out, shown};
+use crate::common::{CliError, EXIT_OK, fmt_num, hex, print_out, shown};
 use crate::outln;
 use clap::Args;
 use library::{Entry, EntryStatus, Optimality, Start, StartRecord};
@@ -16,10 +16,6 @@ pub struct InfoArgs {
     /// Print one JSON document instead of tables.
     #[arg(long)]
     pub json: bool,
-}
-
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 fn start_json(s: &Start) -> serde_json::Value {

@@ -9,7 +9,7 @@ use super::interrupt::Interrupt;
 use super::run::{
     BakeArgs, PlanNote, Terminal, finish, guard_files, jobs_or_default, print_plan, stopped_error,
 };
-use crate::common::{CliError, EXIT_OK, fmt_num, note, print_out, shown};
+use crate::common::{CliError, EXIT_OK, fmt_num, hex, note, print_out, shown};
 use crate::outln;
 use ::bake::BakeEnd;
 use ::bake::joint::{JointBake, JointSpec, check_joint_entries, check_joint_structure};
@@ -18,11 +18,6 @@ use library::format::joint as jformat;
 use library::{EntryStatus, JointEntry, JointLibrary};
 use serde_json::json;
 use std::time::Instant;
-
-/// Lower-case hex of `bytes` (fingerprints and hashes in listings).
-pub(super) fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
-}
 
 fn fmt_vec(v: &[f64], prec: usize) -> String {
     let parts: Vec<String> = v.iter().map(|x| format!("{x:.prec$}")).collect();

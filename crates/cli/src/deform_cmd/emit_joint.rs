@@ -21,7 +21,7 @@
 //! work by [`super::emit::SampleTimes`].
 
 use super::emit::SampleTimes;
-use crate::common::{CliError, shown, write_atomic_with};
+use crate::common::{CliError, csv_field, hex, num, shown, write_atomic_with};
 use deform::{JointDeformed, JointReport};
 use robot::Chain;
 use serde_json::json;
@@ -118,15 +118,6 @@ impl Meta<'_> {
     }
 }
 
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
-}
-
-/// One number in shortest round-trip form.
-fn num(x: f64) -> String {
-    serde_json::Value::from(x).to_string()
-}
-
 fn list(v: &[f64]) -> String {
     format!("[{}]", v.iter().map(|&x| num(x)).collect::<Vec<_>>().join(", "))
 }
@@ -160,16 +151,7 @@ pub fn write(
                     header.extend(names.iter().map(|j| format!("{p}_{j}")));
                 }
                 // names are the URDF's; a comma or quote in one is quoted (RFC 4180)
-                let cells: Vec<String> = header
-                    .iter()
-                    .map(|h| {
-                        if h.contains([',', '"', '\n', '\r']) {
-                            format!("\"{}\"", h.replace('"', "\"\""))
-                        } else {
-                            h.clone()
-                        }
-                    })
-                    .collect();
+                let cells: Vec<String> = header.iter().map(|h| csv_field(h)).collect();
                 writeln!(w, "{}", cells.join(","))?;
             }
             Format::Json => {
