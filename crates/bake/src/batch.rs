@@ -10,7 +10,7 @@ use crate::output::{Shard, ensure_space, ensure_writable, entry_bytes_estimate};
 use crate::solve::Timing;
 use crate::solve::{Outcome, STATUS_TIME_LIMIT, best_of, solve_entry, solve_warm};
 use crate::spec::{BakeSpec, SpecEntry};
-use library::{Entry, EntryStatus, Library, SolveRecord};
+use library::{Entry, EntryStatus, Library, SolveRecord, Start};
 use std::collections::HashMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -133,13 +133,16 @@ pub enum BatchEnd<E = Entry> {
     Stopped(Vec<Option<Outcome<E>>>),
 }
 
-/// The solves of docs/method.md §3's guess of a spec's entries, each computed once, by
-/// whichever worker needs it first (an entry's own first start, or a neighbour's start), and
-/// shared: each is a pure function of its entry, so which worker computes it changes nothing.
+/// The multi-start's memo over a spec's entries (issue 18): each entry's solve from
+/// docs/method.md §3's guess (the *first pass*) and its first-round multi-start, each computed
+/// once, by whichever worker needs it first (the entry's own solve, or a neighbour's start),
+/// and shared: each is a pure function of the spec, so which worker computes it changes
+/// nothing and the library is byte-identical for any `--jobs`, shard or resume.
 #[derive(Debug)]
 pub struct FirstPass {
     spec: Arc<BakeSpec>,
     solved: Vec<OnceLock<Outcome>>,
+    round1: Vec<OnceLock<Outcome>>,
 }
 
 impl FirstPass {
@@ -148,6 +151,7 @@ impl FirstPass {
         Self {
             spec: Arc::new(spec.clone()),
             solved: (0..spec.entries.len()).map(|_| OnceLock::new()).collect(),
+            round1: (0..spec.entries.len()).map(|_| OnceLock::new()).collect(),
         }
     }
 
@@ -157,33 +161,63 @@ impl FirstPass {
         self.solved[i].get_or_init(|| solve_entry(&self.spec.arm, &self.spec.entries[i], &self.spec.solver))
     }
 
-    /// The multi-start of entry `i` (issue 18): its solve from docs/method.md §3's guess and
-    /// one from each grid neighbour's (whose own solve from that guess is solved), in spec
-    /// order, the best kept by [`best_of`].
+    /// The first round of entry `i`'s multi-start: its solve from docs/method.md §3's guess and
+    /// one from each grid neighbour's first-pass solution (one- and two-axis steps; those
+    /// whose own first pass is solved), in spec order, the best kept by [`best_of`].
+    pub fn round1(&self, i: usize) -> &Outcome {
+        self.round1[i].get_or_init(|| {
+            let spec = &self.spec;
+            let e = &spec.entries[i];
+            let warm: Vec<Outcome> = e
+                .neighbours
+                .iter()
+                .filter_map(|n| self.warm_from(i, n.start, &self.get(n.index).entry))
+                .collect();
+            best_of(self.get(i).clone(), warm)
+        })
+    }
+
+    /// Entry `i`'s multi-start: [`FirstPass::round1`], then a second round from the
+    /// first-round result of each one-axis neighbour whose own first round moved it away from
+    /// its first-pass solution (the others' would repeat a first-round start), the best kept
+    /// by [`best_of`]. An optimum two grid steps away reaches the entry this way.
     pub fn multistart(&self, i: usize) -> Outcome {
-        let spec = &self.spec;
-        let e = &spec.entries[i];
-        let first = self.get(i).clone();
+        let e = &self.spec.entries[i];
         let warm: Vec<Outcome> = e
-            .neighbours
-            .iter()
+            .axis_neighbours()
             .filter_map(|n| {
-                let from = &self.get(n.index).entry;
-                let traj = from
-                    .trajectory
-                    .as_ref()
-                    .filter(|_| from.status == EntryStatus::Solved)?;
-                Some(solve_warm(
-                    &spec.arm,
-                    e,
-                    &spec.solver,
-                    n.start,
-                    &from.problem,
-                    traj,
-                ))
+                let from = self.round1(n.index);
+                let moved = from
+                    .entry
+                    .optimality
+                    .winning_start()
+                    .is_some_and(|w| w.start != Start::Spec);
+                let Start::Neighbour { axis, step } = n.start else {
+                    return None;
+                };
+                moved
+                    .then(|| self.warm_from(i, Start::Refined { axis, step }, &from.entry))
+                    .flatten()
             })
             .collect();
-        best_of(first, warm)
+        best_of(self.round1(i).clone(), warm)
+    }
+
+    /// The solve of entry `i` from `from`'s solution when it is solved.
+    fn warm_from(&self, i: usize, start: Start, from: &Entry) -> Option<Outcome> {
+        let spec = &self.spec;
+        let traj = from
+            .trajectory
+            .as_ref()
+            .filter(|_| from.status == EntryStatus::Solved)?;
+        Some(solve_warm(
+            &spec.arm,
+            &spec.entries[i],
+            &spec.solver,
+            start,
+            &from.problem,
+            traj,
+        ))
     }
 
     /// The spec the memo is over.

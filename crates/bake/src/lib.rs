@@ -44,7 +44,7 @@ pub use solve::{
     Guess, Outcome, TIE_REL, Timing, best_of, lowest_objective, solve_entry, solve_failure, solve_warm,
     warm_guess,
 };
-pub use spec::{BakeSpec, Neighbour, SolverConfig, SpecEntry, entry_hash, problem_hash};
+pub use spec::{BakeSpec, Neighbour, SolverConfig, SpecEntry, entry_hash, problem_hash, round_hash};
 
 /// Why a bake, merge or check cannot go on. Every message is one line naming the problem and
 /// the fix.

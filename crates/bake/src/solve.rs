@@ -294,8 +294,9 @@ pub fn solve_warm(
     )
 }
 
-/// The multi-start's choice: among `first` (the solve from docs/method.md §3's guess) and the
-/// `warm` solves (in the spec's order of the neighbours), the solved one with the lowest
+/// The multi-start's choice: among `first` (the solve from docs/method.md §3's guess, or in the
+/// second round the first round's result) and the `warm` solves (in the spec's order of the
+/// neighbours), the solved one with the lowest
 /// objective, a later start replacing the best only when lower by more than [`TIE_REL`]
 /// (relative); every start is recorded in the entry's [`Optimality`]. When none is solved,
 /// `first`'s failure is stored. Timings add up.
@@ -320,11 +321,15 @@ pub fn best_of(first: Outcome, warm: Vec<Outcome>) -> Outcome {
         timing.line_search += o.timing.line_search;
     }
     let pick = best.unwrap_or(0);
+    // `first` may itself be a multi-start (the second round's): the winner's index in `starts`
+    // is past the starts of the outcomes before it, at that outcome's own winner.
+    let offset: usize = all[..pick].iter().map(|o| o.entry.optimality.starts.len()).sum();
+    let inner = all[pick].entry.optimality.winner.unwrap_or(0) as usize;
     let mut entry = all.swap_remove(pick).entry;
     entry.optimality = Optimality {
         second_order: entry.optimality.second_order,
         starts,
-        winner: best.map(|b| b as u32),
+        winner: best.map(|_| (offset + inner) as u32),
     };
     Outcome { entry, timing }
 }

@@ -32,8 +32,10 @@
 //! `end_dy`, `end_dphi`, `end_velocity_scale` innermost.
 //!
 //! Two entries of one grid are *neighbours* when they differ by one step along one list (the
-//! previous or next value of `tf`, `cost`, `end_dx`, ...): the bake's multi-start solves each
-//! entry also from its neighbours' solutions ([`SpecEntry::neighbours`], in spec order).
+//! previous or next value of `tf`, `cost`, `end_dx`, ...) or by one step along each of two
+//! (a diagonal): the bake's multi-start solves each entry also from its neighbours' solutions
+//! ([`SpecEntry::neighbours`], in spec order), and then from its one-axis neighbours'
+//! multi-start results ([`SpecEntry::axis_neighbours`]).
 //!
 //! Parsing uses serde with `deny_unknown_fields` everywhere and `toml::Spanned` values, so that
 //! every error is one line naming the file, the line and the key.
@@ -231,13 +233,24 @@ pub(crate) fn solver_config(ctx: &Ctx, max_iter: &Option<Spanned<i64>>) -> Resul
 }
 
 /// A grid neighbour of a spec entry: another entry of the same `[[grid]]` one step along one
-/// of its lists, whose solution from docs/method.md §3's guess is one start of the multi-start.
+/// of its lists, or one step along each of two, whose solution from docs/method.md §3's guess
+/// is one start of the multi-start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Neighbour {
     /// Its index in the spec's entries.
     pub index: usize,
     /// The axis and step that lead to it (what the entry's start records).
     pub start: Start,
+}
+
+impl SpecEntry {
+    /// Its one-axis grid neighbours ([`Start::Neighbour`]), in spec order: the multi-start's
+    /// second round starts from their first-round results.
+    pub fn axis_neighbours(&self) -> impl Iterator<Item = &Neighbour> {
+        self.neighbours
+            .iter()
+            .filter(|n| matches!(n.start, Start::Neighbour { .. }))
+    }
 }
 
 /// One problem of the spec, validated.
@@ -268,13 +281,19 @@ const AXES: [GridAxis; 6] = [
     GridAxis::Vs,
 ];
 
-/// Every entry's grid neighbours (in spec order) from its grid coordinates.
+/// Every entry's grid neighbours (in spec order) from its grid coordinates: one step along one
+/// axis ([`Start::Neighbour`]) or along each of two axes ([`Start::Diagonal`]).
 fn neighbours_of(coords: &[Option<GridCoords>]) -> Vec<Vec<Neighbour>> {
     let at: std::collections::HashMap<GridCoords, usize> = coords
         .iter()
         .enumerate()
         .filter_map(|(i, c)| c.map(|c| (c, i)))
         .collect();
+    let step_to = |k: &[usize; 6], a: usize, step: i8| -> Option<[usize; 6]> {
+        let mut kn = *k;
+        kn[a] = k[a].checked_add_signed(isize::from(step))?;
+        Some(kn)
+    };
     coords
         .iter()
         .map(|c| {
@@ -282,18 +301,32 @@ fn neighbours_of(coords: &[Option<GridCoords>]) -> Vec<Vec<Neighbour>> {
                 return Vec::new();
             };
             let mut v: Vec<Neighbour> = Vec::new();
+            let mut push = |kn: [usize; 6], start: Start| {
+                if let Some(&index) = at.get(&(*grid, kn)) {
+                    v.push(Neighbour { index, start });
+                }
+            };
             for (a, axis) in AXES.iter().enumerate() {
                 for step in [-1i8, 1] {
-                    let Some(ka) = k[a].checked_add_signed(isize::from(step)) else {
-                        continue;
-                    };
-                    let mut kn = *k;
-                    kn[a] = ka;
-                    if let Some(&index) = at.get(&(*grid, kn)) {
-                        v.push(Neighbour {
-                            index,
-                            start: Start::Neighbour { axis: *axis, step },
-                        });
+                    if let Some(kn) = step_to(k, a, step) {
+                        push(kn, Start::Neighbour { axis: *axis, step });
+                    }
+                }
+            }
+            for (a, axis_a) in AXES.iter().enumerate() {
+                for (b, axis_b) in AXES.iter().enumerate().skip(a + 1) {
+                    for sa in [-1i8, 1] {
+                        for sb in [-1i8, 1] {
+                            if let Some(kn) = step_to(k, a, sa).and_then(|kn| step_to(&kn, b, sb)) {
+                                push(
+                                    kn,
+                                    Start::Diagonal {
+                                        axes: [*axis_a, *axis_b],
+                                        steps: [sa, sb],
+                                    },
+                                );
+                            }
+                        }
                     }
                 }
             }
@@ -303,11 +336,27 @@ fn neighbours_of(coords: &[Option<GridCoords>]) -> Vec<Vec<Neighbour>> {
         .collect()
 }
 
-/// The identity of a task-space entry's computation (stored as its `problem_hash`): BLAKE3 of
-/// its own [`problem_hash`] and its neighbours' in spec order, since the multi-start solves it
-/// from their solutions too. A spec change that moves a neighbour changes the entry's hash, so
-/// that resume, merge and check never keep a result computed from other starts.
-pub fn entry_hash(own: &[u8; 32], neighbours: &[[u8; 32]]) -> [u8; 32] {
+/// The identity of a task-space entry's computation (stored as its `problem_hash`). The
+/// multi-start's first round solves an entry from docs/method.md §3's guess and from the
+/// first-pass solutions of its neighbours (one- and two-axis steps); its second round also from
+/// the first-round results of its one-axis neighbours. So the hash is BLAKE3 of the entry's
+/// first-round hash ([`round_hash`] of its own [`problem_hash`] and its neighbours') and its
+/// one-axis neighbours' first-round hashes in spec order: a spec change that moves any problem
+/// the result depends on changes it, so that resume, merge and check never keep a result
+/// computed from other starts.
+pub fn entry_hash(own_round: &[u8; 32], axis_neighbours_round: &[[u8; 32]]) -> [u8; 32] {
+    let mut h = blake3::Hasher::new();
+    h.update(b"lte-motion entry v4: two rounds of the multi-start\n");
+    h.update(own_round);
+    for n in axis_neighbours_round {
+        h.update(n);
+    }
+    *h.finalize().as_bytes()
+}
+
+/// The first round's part of [`entry_hash`]: BLAKE3 of an entry's own [`problem_hash`] and
+/// its neighbours' in spec order.
+pub fn round_hash(own: &[u8; 32], neighbours: &[[u8; 32]]) -> [u8; 32] {
     let mut h = blake3::Hasher::new();
     h.update(b"lte-motion entry v3: spec guess + grid neighbours, lowest objective\n");
     h.update(own);
@@ -317,15 +366,23 @@ pub fn entry_hash(own: &[u8; 32], neighbours: &[[u8; 32]]) -> [u8; 32] {
     *h.finalize().as_bytes()
 }
 
-/// Sets every entry's hash from its problem and its neighbours'.
+/// Sets every entry's hash from its problem and its neighbours' (see [`entry_hash`]).
 fn set_hashes(entries: &mut [SpecEntry], fingerprint: &[u8; 32], solver: &SolverConfig) {
     let own: Vec<[u8; 32]> = entries
         .iter()
         .map(|e| problem_hash(&e.problem, fingerprint, solver))
         .collect();
+    let round: Vec<[u8; 32]> = entries
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            let nb: Vec<[u8; 32]> = e.neighbours.iter().map(|n| own[n.index]).collect();
+            round_hash(&own[i], &nb)
+        })
+        .collect();
     for (i, e) in entries.iter_mut().enumerate() {
-        let nb: Vec<[u8; 32]> = e.neighbours.iter().map(|n| own[n.index]).collect();
-        e.hash = entry_hash(&own[i], &nb);
+        let nb: Vec<[u8; 32]> = e.axis_neighbours().map(|n| round[n.index]).collect();
+        e.hash = entry_hash(&round[i], &nb);
     }
 }
 
@@ -911,7 +968,7 @@ end_dx = [{dx}]
     }
 
     #[test]
-    fn grid_neighbours_are_one_step_along_one_list_in_spec_order() {
+    fn grid_neighbours_are_one_step_along_one_or_two_lists_in_spec_order() {
         let spec = grid_spec("0.0, 0.02, 0.04");
         let nb = |i: usize| -> Vec<(usize, String)> {
             spec.entries[i]
@@ -922,12 +979,26 @@ end_dx = [{dx}]
         };
         // entries: alone, then g/tf=0.9/dx=+0, +0.02, +0.04, g/tf=1/dx=+0, +0.02, +0.04
         assert!(nb(0).is_empty(), "a [[problem]] has no neighbours");
-        assert_eq!(nb(1), vec![(2, "dx+".into()), (4, "tf+".into())]);
+        assert_eq!(
+            nb(1),
+            vec![(2, "dx+".into()), (4, "tf+".into()), (5, "tf+dx+".into())]
+        );
         assert_eq!(
             nb(5),
-            vec![(2, "tf-".into()), (4, "dx-".into()), (6, "dx+".into())]
+            vec![
+                (1, "tf-dx-".into()),
+                (2, "tf-".into()),
+                (3, "tf-dx+".into()),
+                (4, "dx-".into()),
+                (6, "dx+".into())
+            ]
         );
-        // the hash covers the neighbours: moving the third dx changes the entries beside it only
+        let axis: Vec<usize> = spec.entries[5].axis_neighbours().map(|n| n.index).collect();
+        assert_eq!(axis, [2, 4, 6]);
+        // The hash covers what the two rounds depend on: moving the third dx (entries 3 and 6)
+        // changes the first round of 2, 3, 5, 6 (they have 3 or 6 as a neighbour), and so the
+        // result of every grid entry (1 and 4 start from 2's and 5's first round), but not the
+        // lone problem's.
         let other = grid_spec("0.0, 0.02, 0.05");
         let same: Vec<bool> = spec
             .entries
@@ -935,7 +1006,22 @@ end_dx = [{dx}]
             .zip(&other.entries)
             .map(|(a, b)| a.hash == b.hash)
             .collect();
-        assert_eq!(same, [true, true, false, false, true, false, false]);
+        assert_eq!(same, [true, false, false, false, false, false, false]);
+        let wide = grid_spec("0.0, 0.02, 0.04, 0.06, 0.08");
+        let wider = grid_spec("0.0, 0.02, 0.04, 0.06, 0.09");
+        let same: Vec<bool> = wide
+            .entries
+            .iter()
+            .zip(&wider.entries)
+            .map(|(a, b)| a.hash == b.hash)
+            .collect();
+        // five dx: the entries at dx index 0 and 1 are more than two rounds' reach from index 4
+        assert_eq!(
+            same,
+            [
+                true, true, true, false, false, false, true, true, false, false, false
+            ]
+        );
     }
 
     #[test]

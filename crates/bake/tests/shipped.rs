@@ -47,11 +47,27 @@ fn the_shipped_libraries_hold_verified_minima_and_their_best_start() {
             let o = &e.optimality;
             assert_eq!(e.status, library::EntryStatus::Solved, "{}", e.name);
             assert_eq!(o.second_order, library::SecondOrder::LocalMinimum, "{}", e.name);
+            // The first round: the spec's guess, then every neighbour (one- and two-axis steps)
+            // in spec order; the second round: some one-axis neighbours' results, in spec order.
             let tried: Vec<library::Start> = o.starts.iter().map(|r| r.start).collect();
-            let expected: Vec<library::Start> = std::iter::once(library::Start::Spec)
+            let round1: Vec<library::Start> = std::iter::once(library::Start::Spec)
                 .chain(s.neighbours.iter().map(|n| n.start))
                 .collect();
-            assert_eq!(tried, expected, "{}", e.name);
+            assert_eq!(tried[..round1.len().min(tried.len())], round1[..], "{}", e.name);
+            let refined: Vec<library::Start> = s
+                .axis_neighbours()
+                .filter_map(|n| match n.start {
+                    library::Start::Neighbour { axis, step } => Some(library::Start::Refined { axis, step }),
+                    _ => None,
+                })
+                .collect();
+            let mut rest = tried[round1.len()..].iter();
+            assert!(
+                rest.all(|t| refined.contains(t)),
+                "{}: second-round starts {:?} not among {refined:?}",
+                e.name,
+                &tried[round1.len()..]
+            );
             let won = o.winning_start().expect("a winner");
             assert!(won.solved && won.objective == e.solve.objective, "{}", e.name);
             let objectives: Vec<Option<f64>> =

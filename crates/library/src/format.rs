@@ -1,6 +1,6 @@
 //! The library file format: the only module that knows bincode.
 //!
-//! Layout, format version 3 (all integers little-endian):
+//! Layout, format version 4 (all integers little-endian):
 //!
 //! | bytes | field |
 //! |---|---|
@@ -22,7 +22,12 @@
 //! Version 3 adds each entry's [`Optimality`](crate::Optimality) (the second-order check and
 //! the multi-start's starts) at the end of its index record. Version 2, the same layout without
 //! it, is still read (its entries with `Optimality::default()`: not checked, no starts), so
-//! that older libraries load; a bake writes version 3.
+//! that older libraries load.
+//!
+//! Version 4 has the layout of version 3; its starts may be of the kinds
+//! [`Start::Diagonal`](crate::Start::Diagonal) and [`Start::Refined`](crate::Start::Refined),
+//! which a build that reads only version 3 could not decode, so the version says so. Version 3
+//! is read as it is; a bake writes version 4.
 //!
 //! Version 1 (one checksummed bincode payload of the whole [`Library`]) is refused with
 //! [`LibraryError::OldVersion`]: re-bake. bincode is unmaintained upstream; keeping it
@@ -41,7 +46,7 @@ use std::sync::Mutex;
 /// The file's magic bytes.
 pub const MAGIC: [u8; 8] = *b"LTELIB\r\n";
 /// The format version this build writes.
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 /// The oldest format version this build reads (version 2: without the entries' optimality).
 pub const OLDEST_READ_VERSION: u32 = 2;
 /// Header length in bytes.
@@ -504,7 +509,7 @@ struct IndexV2 {
     constants: Option<WorkspaceConstants>,
 }
 
-/// Decodes an index of format `version` (3, or 2 read as 3 with default optimality).
+/// Decodes an index of format `version` (3 and 4 alike, or 2 read as 3 with default optimality).
 fn decode_index(bytes: &[u8], version: u32) -> Result<Index, bincode::error::DecodeError> {
     if version == 2 {
         let v2: IndexV2 = decode_section(bytes)?;
@@ -1243,7 +1248,7 @@ mod tests {
         assert_eq!(back, expected);
         assert_eq!(file_version(&reseal(&v2)), Some(2));
         assert_eq!(reseal(&v2), v2, "a sound version-2 file reseals to itself");
-        // written again, it is version 3
+        // written again, it is the current version
         assert_eq!(file_version(&to_bytes(&back)), Some(FORMAT_VERSION));
     }
 

@@ -123,17 +123,48 @@ pub enum Start {
         /// -1 or +1.
         step: i8,
     },
+    /// The solution, from docs/method.md §3's guess, of the grid neighbour one step along each
+    /// of two axes (a diagonal of the grid), time-scaled and shifted as for [`Start::Neighbour`]:
+    /// optima that the one-axis neighbours miss lie in its basin (docs/BENCHMARKS.md, "Bake
+    /// quality").
+    Diagonal {
+        /// The two axes, in [`GridAxis`] order.
+        axes: [GridAxis; 2],
+        /// The step along each, -1 or +1.
+        steps: [i8; 2],
+    },
+    /// The multi-start result (not the first-pass solution) of the one-axis neighbour along
+    /// `axis`: the multi-start's second round, tried when that neighbour's own multi-start
+    /// moved it away from its first-pass solution.
+    Refined {
+        /// The axis the neighbour differs in.
+        axis: GridAxis,
+        /// -1 or +1.
+        step: i8,
+    },
 }
 
 impl std::fmt::Display for Start {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Start::Spec => f.write_str("spec"),
-            Start::Neighbour { axis, step } => {
-                write!(f, "{}{}", axis.name(), if *step < 0 { '-' } else { '+' })
-            }
+            Start::Neighbour { axis, step } => write!(f, "{}{}", axis.name(), sign(*step)),
+            Start::Diagonal { axes, steps } => write!(
+                f,
+                "{}{}{}{}",
+                axes[0].name(),
+                sign(steps[0]),
+                axes[1].name(),
+                sign(steps[1])
+            ),
+            Start::Refined { axis, step } => write!(f, "round2:{}{}", axis.name(), sign(*step)),
         }
     }
+}
+
+/// A grid step's sign as start names spell it.
+fn sign(step: i8) -> char {
+    if step < 0 { '-' } else { '+' }
 }
 
 /// One start of the multi-start and what its solve reached.

@@ -39,6 +39,24 @@ fn sample_optimality() -> Optimality {
                 3.25,
                 SecondOrder::Inconclusive,
             ),
+            start(
+                Start::Diagonal {
+                    axes: [GridAxis::Tf, GridAxis::Dy],
+                    steps: [1, -1],
+                },
+                true,
+                3.3,
+                SecondOrder::LocalMinimum,
+            ),
+            start(
+                Start::Refined {
+                    axis: GridAxis::Dx,
+                    step: -1,
+                },
+                true,
+                3.4,
+                SecondOrder::LocalMinimum,
+            ),
         ],
         winner: Some(2),
     }
@@ -317,7 +335,7 @@ fn a_version_1_file_is_refused_with_the_fix() {
     assert!(matches!(e, LibraryError::OldVersion { found: 1, .. }), "{e}");
     assert_eq!(
         e.to_string(),
-        "old.lib: library format version 1 is no longer read (this build reads versions 2 to 3); re-bake it with `ocp-bake`"
+        "old.lib: library format version 1 is no longer read (this build reads versions 2 to 4); re-bake it with `ocp-bake`"
     );
     let (_d, p) = tmp("old.lib");
     std::fs::write(&p, &b).unwrap();

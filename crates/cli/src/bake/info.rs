@@ -22,6 +22,12 @@ fn start_json(s: &Start) -> serde_json::Value {
     match s {
         Start::Spec => json!({"kind": "spec"}),
         Start::Neighbour { axis, step } => json!({"kind": "neighbour", "axis": axis.name(), "step": step}),
+        Start::Diagonal { axes, steps } => json!({
+            "kind": "diagonal",
+            "axes": [axes[0].name(), axes[1].name()],
+            "steps": steps
+        }),
+        Start::Refined { axis, step } => json!({"kind": "refined", "axis": axis.name(), "step": step}),
     }
 }
 
