@@ -90,7 +90,9 @@ fn a_panda_query_prints_one_row_per_joint_and_the_verdict() {
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["mode"], "joint");
     assert_eq!(v["report"]["joint_names"][6], "panda_joint7");
-    assert_eq!(v["report"]["verdict"], "Feasible");
+    assert_eq!(v["report"]["verdict"], serde_json::json!({"kind": "feasible"}));
+    assert_eq!(v["schema_version"], query::joint::JOINT_SCHEMA_VERSION);
+    assert_eq!(v["joint_names"], v["report"]["joint_names"]);
     let iv = &v["report"]["intervals"][0];
     assert_eq!(iv["torque_hi"].as_array().unwrap().len(), 7);
     assert_eq!(v["selection"]["entry"], "reach");
@@ -327,7 +329,14 @@ fn emit_writes_csv_json_and_ros_yaml_with_the_guarantees_conditions() {
     }
     let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json_p).unwrap()).unwrap();
     let meta = &doc["metadata"];
-    assert_eq!(meta["schema_version"], 1);
+    assert_eq!(meta["schema_version"], 2);
+    assert_eq!(meta["verdict"]["kind"], "feasible");
+    assert!(
+        meta["verdict_line"]
+            .as_str()
+            .unwrap()
+            .starts_with("verdict: FEASIBLE")
+    );
     assert_eq!(meta["robot"], "panda");
     assert_eq!(meta["feasible"], true);
     assert_eq!(meta["forced"], false);
@@ -372,7 +381,7 @@ fn emit_writes_csv_json_and_ros_yaml_with_the_guarantees_conditions() {
     // the CSV: the metadata as comments, a header with the joint names, a row per sample
     let csv = std::fs::read_to_string(&csv_p).unwrap();
     assert!(
-        csv.contains("# schema_version: 1") && csv.contains("# verdict: "),
+        csv.contains("# schema_version: 2") && csv.contains("# verdict: {\"kind\":"),
         "{csv}"
     );
     let rows: Vec<&str> = csv.lines().filter(|l| !l.starts_with('#')).collect();
@@ -404,4 +413,46 @@ fn emit_writes_csv_json_and_ros_yaml_with_the_guarantees_conditions() {
         err.contains("ending in .csv") || err.contains("same file"),
         "{err}"
     );
+}
+
+/// `--summary` (issue 14 item 7) on a joint library: the header line, the verdict line, one
+/// named margin line per joint, the margins those of the JSON document.
+#[test]
+fn summary_prints_the_header_the_verdict_and_one_named_margin_line_per_joint() {
+    let dir = tempfile::tempdir().unwrap();
+    let lib = library(dir.path());
+    let lib = lib.to_str().unwrap();
+    let args = [
+        "--library",
+        lib,
+        "--robot",
+        "robots/panda.toml",
+        "--goal-q",
+        GOAL,
+        "--time",
+        "0.8",
+    ];
+    let (code, out, err) = deform(&[&args[..], &["--summary"]].concat());
+    assert_eq!(code, 0, "{out}\n{err}");
+    let (_, json, _) = deform(&[&args[..], &["--json"]].concat());
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), 2 + 7, "{out}");
+    assert!(
+        lines[0].starts_with("robot: panda (7 joints), library: ")
+            && lines[0].contains("entry: reach (#1, nearest end state"),
+        "{out}"
+    );
+    assert_eq!(lines[1], v["verdict_line"].as_str().unwrap());
+    for j in 0..7 {
+        let name = v["joint_names"][j].as_str().unwrap();
+        let rel = v["report"]["binding_per_joint"][j]["relative_margin"]
+            .as_f64()
+            .unwrap();
+        let line = lines[2 + j];
+        assert!(line.starts_with(&format!("{name}  margin ")), "{line}");
+        assert!(line.contains(&format!("{:.1} %", 100.0 * rel)), "{line} vs {rel}");
+    }
+    let (code, _, err) = deform(&[&args[..], &["--summary", "--json"]].concat());
+    assert_eq!(code, 2, "{err}");
 }

@@ -87,7 +87,13 @@ fn json_document_has_the_report_and_every_interval() {
     ] {
         assert!(doc.get(key).is_some(), "missing `{key}`");
     }
-    assert_eq!(doc["verdict"], "Feasible");
+    // one verdict shape in every document: an object with its kind (issue 14 item 6)
+    assert_eq!(doc["verdict"], serde_json::json!({"kind": "feasible"}));
+    assert_eq!(doc["schema_version"], query::SCHEMA_VERSION);
+    assert_eq!(
+        doc["joint_names"],
+        serde_json::json!(["joint 1", "joint 2", "joint 3"])
+    );
     assert_eq!(doc["feasible"], true);
     assert_eq!(doc["exit_code"], 0);
     assert_eq!(doc["segments"], 16);
@@ -173,7 +179,7 @@ fn an_infeasible_query_exits_3_and_names_the_binding_joint() {
     );
     let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert!(
-        doc["verdict"]["TorqueLimit"]["joint"].is_u64(),
+        doc["verdict"]["kind"] == "torque_limit" && doc["verdict"]["joint"].is_u64(),
         "{}",
         doc["verdict"]
     );
@@ -242,7 +248,8 @@ fn a_motion_that_leaves_the_workspace_is_infeasible_not_an_error() {
     );
     let (out, _) = run_on_library(&[goal, "--json", "--simulate"], 3);
     let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
-    assert_eq!(doc["verdict"]["Workspace"]["certain"], true);
+    assert_eq!(doc["verdict"]["kind"], "workspace");
+    assert_eq!(doc["verdict"]["certain"], true);
     assert_eq!(doc["kinematic_ok"], false);
     assert!(doc["simulation"]["skipped"].is_string());
 }
@@ -305,4 +312,43 @@ fn the_refinement_proves_a_small_margin_and_says_when_its_budget_decided() {
     // and the proof holds in closed loop
     let (out, _) = with(&["--simulate"], 0);
     assert!(out.contains("violations: 0 "), "{out}");
+}
+
+/// `--summary` (issue 14 item 7): the header line, the verdict line of the full report, one
+/// margin line per joint that agrees with the JSON document's sound bounds; not with --json.
+#[test]
+fn summary_prints_the_header_the_verdict_and_one_margin_line_per_joint() {
+    let (out, err) = run_on_library(&[GOAL, "--time", "1.0", "--summary"], 0);
+    assert!(err.is_empty(), "{err}");
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), 5, "{out}");
+    assert!(
+        lines[0].starts_with("robot: planar3 (")
+            && lines[0].contains(", library: ")
+            && lines[0].contains(", entry: "),
+        "{out}"
+    );
+    let (json, _) = run_on_library(&[GOAL, "--time", "1.0", "--json"], 0);
+    let doc: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(lines[1], doc["verdict_line"].as_str().unwrap());
+    assert!(
+        lines[0].contains(&format!("(#{}, nearest", doc["entry"]["index"])),
+        "{out}"
+    );
+    for j in 0..3 {
+        let line = lines[2 + j];
+        assert!(line.starts_with(&format!("joint {}  margin ", j + 1)), "{line}");
+        // the smallest relative margin of the joint over the intervals, as the JSON has it
+        let tau_max = doc["robot"]["tau_max"][j].as_f64().unwrap();
+        let worst = doc["intervals"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|iv| iv["tau_sound"][j].as_f64().unwrap())
+            .fold(0.0f64, f64::max);
+        let want = format!("{:.1} %", 100.0 * (tau_max - worst) / tau_max);
+        assert!(line.contains(&want), "{line} vs {want}");
+    }
+    let out = run(&[GOAL, "--summary", "--json"]);
+    assert_eq!(out.status.code(), Some(2));
 }

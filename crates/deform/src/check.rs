@@ -292,8 +292,11 @@ pub struct KindVerdict {
     pub max_bound: [f64; 3],
 }
 
-/// Why a deformed motion is or is not accepted.
+/// Why a deformed motion is or is not accepted. Serialised as an object with its `kind`
+/// (`feasible`, `torque_limit`, `workspace`) beside its details, the joint-space verdict's
+/// shape and names.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Verdict {
     /// Every torque bound of the deciding kind is within its limit and q2 is proven inside
     /// the workspace on every interval.

@@ -6,8 +6,13 @@ use crate::header::Header;
 use deform::{FallbackOutcome, Report};
 use serde::Serialize;
 
-/// Version of the document's layout; bumped on any incompatible change.
-pub const SCHEMA_VERSION: u32 = 1;
+/// Version of the document's layout; bumped on any incompatible change (2: `verdict` an
+/// object with a `kind`, `joint_names` at the top).
+pub const SCHEMA_VERSION: u32 = 2;
+
+/// planar3's joint names, as the text report names them (the paper's 1-based numbering):
+/// every `joint` index of the document is 0-based into them.
+pub const PLANAR3_JOINT_NAMES: [&str; 3] = ["joint 1", "joint 2", "joint 3"];
 
 /// The document. `O` holds what only some callers produce (the CLI's simulation, emitted
 /// file, plot), flattened between the exit code and the fallbacks; [`NoOutputs`] when none.
@@ -15,6 +20,8 @@ pub const SCHEMA_VERSION: u32 = 1;
 pub struct Document<'a, O: Serialize> {
     /// [`SCHEMA_VERSION`].
     pub schema_version: u32,
+    /// [`PLANAR3_JOINT_NAMES`].
+    pub joint_names: [&'static str; 3],
     /// Robot, library, entry, query, deformation, grid.
     #[serde(flatten)]
     pub header: &'a Header,
@@ -48,6 +55,7 @@ impl<'a, O: Serialize> Document<'a, O> {
     ) -> Self {
         Self {
             schema_version: SCHEMA_VERSION,
+            joint_names: PLANAR3_JOINT_NAMES,
             header,
             report,
             verdict_line: crate::verdict_line(report, header),

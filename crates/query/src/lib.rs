@@ -1,4 +1,4 @@
-//! One planar3 `deform` query as its outputs see it, shared by the `deform` binary and the
+//! One `deform` query as its outputs see it (planar3, and [`joint`] space), shared by the `deform` binary and the
 //! Python bindings so that both say the same thing from the same code:
 //!
 //! * [`open_session`] — a [`deform::Session`] on a robot and a library, with the boundary
@@ -9,7 +9,9 @@
 //!   document"), [`verdict_line`] its verdict in words;
 //! * [`QueryError`] — the one-line messages for bad input and internal faults, with their
 //!   [`ErrorKind`] (an infeasible motion is an answer, not an error);
-//! * [`SampleTimes`] — the rule by which the motion is sampled at a fixed rate.
+//! * [`SampleTimes`] — the rule by which the motion is sampled at a fixed rate;
+//! * [`joint`] — the same for a joint-space library (any serial chain): the entry selection,
+//!   the tip-pose goal, the verdict line and the joint-space `--json` document.
 //!
 //! The messages name the `deform` flags (`--goal`, `--time`, ...): the bindings' arguments
 //! have the same names without the dashes.
@@ -21,10 +23,11 @@
 mod document;
 mod errors;
 mod header;
+pub mod joint;
 mod samples;
 mod verdict;
 
-pub use document::{Document, NoOutputs, SCHEMA_VERSION};
+pub use document::{Document, NoOutputs, PLANAR3_JOINT_NAMES, SCHEMA_VERSION};
 pub use errors::{deform_error, pose_message, session_error};
 pub use header::{
     DeformationInfo, EntryInfo, GridInfo, Header, LibraryInfo, QueryInfo, RobotInfo, answer, check_poses,

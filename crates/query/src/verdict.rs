@@ -4,9 +4,12 @@ use crate::fmt_num;
 use crate::header::Header;
 use deform::{BoundKind, Report, Verdict};
 
-/// Joint label, 1-based as in the paper.
+/// The name of joint `i` (0-based) as text and JSON name it: [`crate::PLANAR3_JOINT_NAMES`],
+/// 1-based as in the paper.
 pub fn joint_label(i: usize) -> String {
-    format!("joint {}", i + 1)
+    crate::PLANAR3_JOINT_NAMES
+        .get(i)
+        .map_or_else(|| format!("joint {}", i + 1), |n| n.to_string())
 }
 
 /// Name of a bound kind in prose.

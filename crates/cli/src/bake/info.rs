@@ -18,6 +18,9 @@ pub struct InfoArgs {
     pub json: bool,
 }
 
+/// Version of `info --json`'s layout (both library kinds); bumped on any incompatible change.
+pub const INFO_SCHEMA_VERSION: u32 = 1;
+
 fn start_json(s: &Start) -> serde_json::Value {
     match s {
         Start::Spec => json!({"kind": "spec"}),
@@ -138,6 +141,7 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
     let mean = |s: u64, n: usize| (n > 0).then(|| s as f64 / n as f64);
     if args.json {
         let doc = json!({
+            "schema_version": INFO_SCHEMA_VERSION,
             "file": args.library.display().to_string(),
             "format_version": version,
             "robot": lib.robot_name,

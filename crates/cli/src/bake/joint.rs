@@ -170,6 +170,7 @@ pub fn info(args: &InfoArgs) -> Result<i32, CliError> {
         .count();
     if args.json {
         let doc = json!({
+            "schema_version": super::info::INFO_SCHEMA_VERSION,
             "file": args.library.display().to_string(),
             "kind": "joint",
             "format_version": jformat::JOINT_FORMAT_VERSION,

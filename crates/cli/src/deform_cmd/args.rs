@@ -21,7 +21,9 @@ Output: a header (robot, library, chosen entry and its distance, deformation siz
 one row per interval of the superimposed grid (optimal nodes + K deformation knots) with the
 bounds on |qdot_d|, |qddot_d|, |e|, |edot|, the paper's scalar torque bound (34), the sound
 per-joint torque bounds tau_i,bound and the smallest margin to tau_max; the last line is the
-verdict with the binding joint and interval. --json prints the same as one JSON document.
+verdict with the binding joint and interval. --json prints the same as one JSON document;
+--summary three parts only: the header line (robot, library, entry), the verdict line, one
+margin line per joint.
 
 Exit codes:
   0  feasible: every torque bound within its limit and q2 proven inside the workspace
@@ -125,6 +127,11 @@ pub struct DeformArgs {
     /// Print one JSON document (the report plus the header fields) instead of tables.
     #[arg(long)]
     pub json: bool,
+    /// Print a short report instead of tables, for scripts and people: the header line
+    /// (robot, library, entry), the verdict line, then one line per joint with its smallest
+    /// torque margin under the deciding bound and where it binds.
+    #[arg(long, conflicts_with = "json")]
+    pub summary: bool,
     /// Write the deformed motion as a joint trajectory a controller can play: t, q, qdot,
     /// qddot and the feed-forward torque (inverse dynamics), as CSV (.csv) or JSON (.json) by
     /// the extension; only when the verdict is feasible unless --force. Written through a

@@ -71,6 +71,8 @@ pub struct DeformConfig {
     pub entry: EntryChoice,
     /// JSON output.
     pub json: bool,
+    /// --summary output.
+    pub summary: bool,
     /// --emit, if asked for.
     pub emit: Option<EmitConfig>,
     /// --simulate.
@@ -275,6 +277,7 @@ impl DeformConfig {
             settings,
             entry,
             json: a.json,
+            summary: a.summary,
             emit,
             simulate: a.simulate,
             plot: a.plot.clone(),

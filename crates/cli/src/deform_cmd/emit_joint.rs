@@ -14,7 +14,7 @@
 //!
 //! The metadata: schema version, robot and its fingerprint, the library file and the BLAKE3 of
 //! its bytes, the entry, the joint names, the tracking gains, d_bar, K, the refinement budget,
-//! the motion time, the verdict line and the per-joint torque margins, and that the motion ends
+//! the motion time, the verdict (an object with its `kind`) and its line, the per-joint torque margins, and that the motion ends
 //! at the goal's velocity (a controller must not assume rest). `tau` is the feed-forward torque,
 //! the chain's inverse dynamics of (q, qdot, qddot) with friction. Rows stream into a
 //! temporary file renamed onto the path (constant memory); the row count is capped before any
@@ -29,7 +29,7 @@ use std::io::Write;
 use std::path::Path;
 
 /// The layout's version; bumped when a field changes meaning or goes away.
-pub const EMIT_SCHEMA_VERSION: u32 = 1;
+pub const EMIT_SCHEMA_VERSION: u32 = 2;
 
 /// The three formats, by the file's extension.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -69,8 +69,6 @@ pub struct Meta<'a> {
     pub entry: &'a str,
     /// The check's report.
     pub report: &'a JointReport,
-    /// The verdict line.
-    pub verdict: String,
     /// Written although the motion is not proven feasible (--force).
     pub forced: bool,
 }
@@ -105,7 +103,8 @@ impl Meta<'_> {
             "rows": rows,
             "feasible": r.feasible,
             "forced": self.forced,
-            "verdict": self.verdict,
+            "verdict": r.verdict,
+            "verdict_line": query::joint::verdict_line(r),
             "torque_margin_per_joint": margins,
             "units": {"t": "s", "q": "rad (revolute), m (prismatic)", "qd": "per s", "qdd": "per s^2",
                       "tau": "N m (revolute), N (prismatic)"},

@@ -3,30 +3,20 @@
 //! goal a joint state. [`wants_joint_mode`] decides from the raw arguments, before clap
 //! parses them, so that planar3's flags, help and messages stay exactly as they are.
 //!
-//! Entry selection (without --entry): among the usable entries, the one whose (stored) end
-//! state is nearest to the goal's, and when --start-q is given whose start is nearest too,
-//! by d^2 = sum_i (q_i - q*_i)^2 + (VELOCITY_WEIGHT (qdot_i - qdot*_i))^2 (rad^2; a velocity
-//! difference of 1 rad/s weighs as VELOCITY_WEIGHT rad), the entry's velocities time-scaled
-//! to --time. Ties go to the earlier entry. With --goal-pose the end is compared in the tip's
-//! pose instead: d^2 = |p - p*|^2 + (POSE_WEIGHT |log(R* R^T)|)^2 (m^2) between the tip
-//! pose at the entry's end and the goal, and the goal joint state is the IK solution seeded
-//! at the chosen entry's end (with the minimum-norm joint velocity of --goal-twist).
+//! The query itself (entry selection, the tip-pose goal, the check, the verdict line and the
+//! JSON document) is [`query::joint`], shared with the Python bindings; this module parses the
+//! flags and prints.
 
-use crate::common::{CliError, EXIT_INFEASIBLE, EXIT_OK, fmt_given, fmt_num, print_out, shown};
+use crate::common::{CliError, fmt_given, fmt_num, print_out, shown};
 use clap::Parser;
 use collocation::JointState;
-use deform::{JointChecker, JointGoal, JointReport, JointSettings, JointStored, JointVerdict, LimitKind};
-use library::JointLibrary;
+use deform::{JointGoal, JointReport, JointSettings};
+use query::joint::{JointAnswer, JointDocument, JointRequest, JointSelection, verdict_line};
 use serde::Serialize;
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 
-/// The weight (s) of a velocity difference in the entry-selection metric (module docs): the
-/// distance a joint covers in 0.1 s at that velocity difference.
-pub const VELOCITY_WEIGHT: f64 = 0.1;
-
-/// The weight (m/rad) of an orientation difference in the pose metric (module docs).
-pub const POSE_WEIGHT: f64 = 0.1;
+pub use query::joint::{POSE_WEIGHT, VELOCITY_WEIGHT};
 
 /// What `--help` prints after the flags in the joint mode.
 pub const AFTER_HELP: &str = "\
@@ -38,7 +28,8 @@ Example (a Panda library, a goal joint state q1..q7 then qdot1..qdot7):
 
 Output: a header (robot, library, chosen entry and its distance, grid, tracking bounds), one
 row per joint with its binding interval, torque bound, limit and margin; the last line is the
-verdict. --json prints the whole report (every interval, the joint names) as one document.
+verdict. --json prints the whole report (every interval, the joint names) as one document;
+--summary three parts only: the header line, the verdict line, one margin line per joint.
 
 Exit codes:
   0  feasible: every torque bound within its limit, positions and velocities proven within theirs
@@ -102,6 +93,11 @@ pub struct JointDeformArgs {
     /// Print one JSON document instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Print a short report instead of the table, for scripts and people: the header line
+    /// (robot, library, entry), the verdict line, then one line per joint (named) with its
+    /// smallest torque margin and where it binds.
+    #[arg(long, conflicts_with = "json")]
+    pub summary: bool,
     /// Also replay the deformed motion in closed loop (computed torque + PD, RK4 at 0.5 ms)
     /// under the disturbance set (constant corners, bang-bang, sign feedback, the worst case
     /// per joint and interval) and compare every simulated torque and tracking error with its
@@ -191,20 +187,6 @@ fn six(flag: &str, text: &str) -> Result<[f64; 6], CliError> {
     Ok(out)
 }
 
-/// The pose distance of the module docs between the tip at `q` and `target`.
-fn pose_distance(
-    model: &robot::chain::Model,
-    data: &mut robot::chain::Data<f64>,
-    q: &[f64],
-    target: &robot::chain::Pose<f64>,
-) -> f64 {
-    robot::chain::forward_kinematics(model, data, q);
-    let e = robot::chain::pose_error(target, &data.tip_pose);
-    let p2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
-    let o2 = e[3] * e[3] + e[4] * e[4] + e[5] * e[5];
-    (p2 + POSE_WEIGHT * POSE_WEIGHT * o2).sqrt()
-}
-
 /// Parses a joint state of `n` positions then `n` velocities.
 fn joint_state(flag: &str, text: &str, n: usize) -> Result<JointState, CliError> {
     let parts: Vec<&str> = text.split(',').collect();
@@ -222,189 +204,22 @@ fn joint_state(flag: &str, text: &str, n: usize) -> Result<JointState, CliError>
     })
 }
 
-/// d^2 of the module docs between a stored state (velocities times `r`) and a goal state.
-fn distance2(stored: &JointState, r: f64, goal: &JointState) -> f64 {
-    (0..goal.q.len())
-        .map(|i| {
-            let dq = stored.q[i] - goal.q[i];
-            let dv = VELOCITY_WEIGHT * (stored.qd[i] * r - goal.qd[i]);
-            dq * dq + dv * dv
-        })
-        .sum()
-}
-
-/// How the entry was chosen.
-#[derive(Debug, Serialize)]
-struct Selection {
-    entry: String,
-    index: usize,
-    selected_by: &'static str,
-    /// sqrt(d^2) of the module docs (rad); `None` when chosen by --entry or without a goal.
-    distance: Option<f64>,
-}
-
-/// The chosen entry.
-fn select(
-    lib: &JointLibrary,
-    n: usize,
-    wanted: Option<&str>,
-    goal: &JointGoal,
-    pose: Option<(&robot::Chain, &robot::chain::Pose<f64>)>,
-) -> Result<Selection, CliError> {
-    if let Some(w) = wanted {
-        let idx = match w.parse::<usize>() {
-            Ok(i) if i < lib.entries.len() => Some(i),
-            _ => lib.entries.iter().position(|e| e.name == w),
-        };
-        let Some(index) = idx else {
-            return Err(CliError::input(format!(
-                "--entry {}: no such entry (by name or index) in the library of {} entries; `ocp-bake info LIB` lists them",
-                shown(w),
-                lib.entries.len()
-            )));
-        };
-        return Ok(Selection {
-            entry: lib.entries[index].name.clone(),
-            index,
-            selected_by: "--entry",
-            distance: None,
-        });
-    }
-    let mut best: Option<(f64, usize)> = None;
-    let mut data = pose.map(|(c, _)| robot::chain::Data::<f64>::new(&c.model));
-    for (i, e) in lib.entries.iter().enumerate() {
-        if !e.is_usable(n) {
-            continue;
-        }
-        let r = goal.motion_time.map_or(1.0, |t_h| e.problem.tf / t_h);
-        let traj = e.trajectory.as_ref().expect("usable entries hold a trajectory");
-        let last = traj.nodes() - 1;
-        let at = |j: usize| JointState {
-            q: traj.q_at(j).to_vec(),
-            qd: traj.qd_at(j).to_vec(),
-        };
-        let mut d2 = 0.0;
-        if let Some(g) = &goal.end {
-            d2 += distance2(&at(last), r, g);
-        }
-        if let Some(g) = &goal.start {
-            d2 += distance2(&at(0), r, g);
-        }
-        if let (Some((c, target)), Some(data)) = (pose, data.as_mut()) {
-            d2 += pose_distance(&c.model, data, traj.q_at(last), target).powi(2);
-        }
-        if best.is_none_or(|(b, _)| d2 < b) {
-            best = Some((d2, i));
-        }
-    }
-    let Some((d2, index)) = best else {
-        return Err(CliError::input(format!(
-            "the library has no solved entry of {n} joints to deform; re-bake it with ocp-bake"
-        )));
-    };
-    let any_goal = goal.end.is_some() || goal.start.is_some() || pose.is_some();
-    Ok(Selection {
-        entry: lib.entries[index].name.clone(),
-        index,
-        selected_by: if pose.is_some() {
-            "nearest end tip pose"
-        } else if any_goal {
-            "nearest end state"
-        } else {
-            "first solved entry"
-        },
-        distance: any_goal.then(|| d2.sqrt()),
-    })
-}
-
-/// The JSON document.
-#[derive(Serialize)]
-struct Document<'a> {
-    schema_version: u32,
-    mode: &'static str,
-    robot: String,
-    robot_file: String,
-    library: String,
-    selection: &'a Selection,
-    goal: &'a JointGoal,
-    verdict_line: String,
-    exit_code: i32,
-    report: &'a JointReport,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    simulation: Option<Simulation<'a>>,
-}
-
 /// `--simulate`'s result in the JSON document.
-#[derive(serde::Serialize)]
+#[derive(Serialize)]
 struct Simulation<'a> {
     comparison: &'a campaign::joint::JointComparison,
     violations: &'a [campaign::joint::JointViolation],
 }
 
-/// The verdict in one line.
-fn verdict_line(r: &JointReport) -> String {
-    let name = |j: usize| shown(&r.joint_names[j]);
-    match r.verdict {
-        JointVerdict::Feasible => format!(
-            "verdict: FEASIBLE (smallest torque margin {:.1} % of tau_max)",
-            100.0 * r.margin
-        ),
-        JointVerdict::TorqueLimit { interval, joint } => {
-            let iv = &r.intervals[interval];
-            if let Some(p) = &r.refinement.in_fact {
-                format!(
-                    "verdict: INFEASIBLE in fact: the undisturbed torque of {} is {:.3} N m at t = {} s, above its limit {:.3} N m",
-                    name(p.joint),
-                    p.torque,
-                    fmt_num(p.t, 4),
-                    p.tau_max
-                )
-            } else {
-                format!(
-                    "verdict: INFEASIBLE (undecided within budget): the torque bound of {} on [{}, {}] s exceeds its limit by {:.1} % and no point value does; a larger --refine-budget may prove it",
-                    name(joint),
-                    fmt_num(iv.t0, 4),
-                    fmt_num(iv.t1, 4),
-                    -100.0 * r.margin
-                )
-            }
-        }
-        JointVerdict::JointLimit {
-            interval,
-            joint,
-            kind,
-            certain,
-        } => {
-            let iv = &r.intervals[interval];
-            let what = match kind {
-                LimitKind::Position => "position",
-                LimitKind::Velocity => "velocity",
-            };
-            if certain {
-                format!(
-                    "verdict: INFEASIBLE in fact: the desired {what} of {} leaves its limit on [{}, {}] s",
-                    name(joint),
-                    fmt_num(iv.t0, 4),
-                    fmt_num(iv.t1, 4)
-                )
-            } else {
-                format!(
-                    "verdict: INFEASIBLE (undecided): the {what} of {} (desired, or the robot's within the tracking bound) could not be proven within its limit on [{}, {}] s",
-                    name(joint),
-                    fmt_num(iv.t0, 4),
-                    fmt_num(iv.t1, 4)
-                )
-            }
-        }
-        JointVerdict::TrackingUnbounded => {
-            "verdict: INFEASIBLE (undecided): the tracking-error bound does not close at this d_bar"
-                .to_string()
-        }
-    }
+/// The CLI's part of the JSON document, after the report.
+#[derive(Serialize)]
+struct Outputs<'a> {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    simulation: Option<Simulation<'a>>,
 }
 
 /// The text table.
-fn render(robot: &str, lib: &Path, sel: &Selection, r: &JointReport) -> String {
+fn render(robot: &str, lib: &Path, sel: &JointSelection, r: &JointReport) -> String {
     let mut s = String::new();
     s.push_str(&format!(
         "robot: {} ({} joints)\n",
@@ -464,67 +279,46 @@ fn render(robot: &str, lib: &Path, sel: &Selection, r: &JointReport) -> String {
     s
 }
 
-/// The joint state of a tip pose and twist: IK seeded at `entry`'s end, then the
-/// minimum-norm joint velocity; refused (exit 2) when IK does not reach the pose within the
-/// limits, at a singularity, or when the joint velocity exceeds a limit.
-fn pose_goal(
-    chain: &robot::Chain,
-    entry: &library::JointEntry,
-    target: &robot::chain::Pose<f64>,
-    twist: Option<&[f64; 6]>,
-) -> Result<JointState, CliError> {
-    let model = &chain.model;
-    let traj = entry.trajectory.as_ref().ok_or_else(|| {
-        CliError::input(format!(
-            "entry `{}` has no trajectory to seed IK from; pick a solved entry",
-            shown(&entry.name)
-        ))
-    })?;
-    let seed = traj.q_at(traj.nodes() - 1);
-    let mut data = robot::chain::Data::<f64>::new(model);
-    let settings = robot::chain::IkSettings::default();
-    let q = robot::chain::inverse_kinematics(model, &mut data, target, seed, &settings)
-        .map_err(|e| CliError::input(format!("--goal-pose: {e}")))?;
-    let qd = match twist {
-        Some(t) => robot::chain::joint_velocity(model, &mut data, &q, t, &settings)
-            .map_err(|e| CliError::input(format!("--goal-twist: {e}")))?,
-        None => vec![0.0; q.len()],
-    };
-    for (i, jt) in model.joints.iter().enumerate() {
-        if !(qd[i].abs() <= jt.v_max) {
-            return Err(CliError::input(format!(
-                "--goal-twist: it needs {:.4} rad/s on `{}`, beyond its velocity limit {}; give a slower twist",
-                qd[i],
-                shown(&jt.name),
-                jt.v_max
-            )));
-        }
+/// `--summary`: the header line, the verdict line, one line per joint.
+fn summary(robot: &str, lib: &Path, a: &JointAnswer) -> String {
+    let (sel, r) = (&a.selection, &a.report);
+    let mut s = format!(
+        "robot: {} ({} joints), library: {}, entry: {} (#{}, {}{})\n",
+        shown(robot),
+        r.joint_names.len(),
+        shown(&lib.display().to_string()),
+        shown(&sel.entry),
+        sel.index,
+        sel.selected_by,
+        sel.distance
+            .map_or(String::new(), |d| format!(", distance {d:.4}"))
+    );
+    s.push_str(&verdict_line(r));
+    s.push('\n');
+    let w = r.joint_names.iter().map(|n| shown(n).len()).max().unwrap_or(0);
+    for (i, name) in r.joint_names.iter().enumerate() {
+        let line = match r.binding_per_joint.get(i).copied().flatten() {
+            Some(b) => format!(
+                "{:<w$}  margin {:>6.1} %  (bound {:.3} of {:.3} N m on [{}, {}] s)",
+                shown(name),
+                100.0 * b.relative_margin,
+                b.bound,
+                b.tau_max,
+                fmt_num(b.t0, 3),
+                fmt_num(b.t1, 3)
+            ),
+            None => format!("{:<w$}  margin -  (no torque bound)", shown(name)),
+        };
+        s.push_str(line.trim_end());
+        s.push('\n');
     }
-    Ok(JointState { q, qd })
+    s
 }
 
 /// Runs `deform` on a joint-space library and returns its exit code.
 pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
-    let robot_shown = shown(&args.robot.display().to_string());
-    if !robot::chain::is_chain_file(&args.robot) {
-        return Err(CliError::input(format!(
-            "--robot {robot_shown}: a joint-space library needs the chain's robot file (a TOML overlay naming a URDF, e.g. robots/panda.toml), not a planar3 file"
-        )));
-    }
-    let chain = robot::Chain::from_file(&args.robot).map_err(|e| {
-        CliError::input(format!(
-            "--robot {robot_shown}: {}",
-            e.to_string().replace('\n', " ")
-        ))
-    })?;
-    let lib = library::format::joint::read_for_robot(&args.library, &chain.fingerprint(), &chain.model.name)
-        .map_err(|e| {
-            CliError::input(format!(
-                "--library {}: {}; pass the robot file it was baked for",
-                shown(&args.library.display().to_string()),
-                e.to_string().replace('\n', " ")
-            ))
-        })?;
+    let chain = query::joint::open_chain(&args.robot)?;
+    let lib = query::joint::open_library(&args.library, &chain)?;
     let max_time = super::config::parse_max_time(&args.max_time)?;
     let emit = match &args.emit {
         Some(path) => {
@@ -601,51 +395,38 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
             )));
         }
     };
-    let target = args
+    let pose = args
         .goal_pose
         .as_deref()
         .map(|t| six("--goal-pose", t))
-        .transpose()?
-        .map(|p| robot::chain::pose_from_xyz_rpy([p[0], p[1], p[2]], [p[3], p[4], p[5]]));
+        .transpose()?;
     let twist = args
         .goal_twist
         .as_deref()
         .map(|t| six("--goal-twist", t))
         .transpose()?;
+    let request = JointRequest {
+        goal,
+        pose,
+        twist,
+        entry: args.entry.clone(),
+        settings: JointSettings::default()
+            .d_bar(d_bar)
+            .segments(segments)
+            .refine_budget(budget),
+    };
     // flags that each pass their range can still combine into hours of work (K = 65536 with
     // --simulate runs n K closed loops): the watchdog ends such a run with one line
     let watchdog =
         super::budget::Budget::start(max_time, "a smaller --segments or --refine-budget, no --simulate");
-    let sel = select(
-        &lib,
-        n,
-        args.entry.as_deref(),
-        &goal,
-        target.as_ref().map(|t| (&chain, t)),
-    )?;
-    let entry = &lib.entries[sel.index];
-    if let Some(target) = &target {
-        goal.end = Some(pose_goal(&chain, entry, target, twist.as_ref())?);
-    }
-    let stored =
-        JointStored::from_entry(entry, &chain).map_err(|e| super::query::deform_error(e, &entry.name))?;
-    let settings = JointSettings::default()
-        .d_bar(d_bar)
-        .segments(segments)
-        .refine_budget(budget);
-    let checker =
-        JointChecker::new(&chain, settings).map_err(|e| super::query::deform_error(e, &entry.name))?;
-    let report = checker
-        .check(&stored, &goal)
-        .map_err(|e| super::query::deform_error(e, &entry.name))?;
+    let answer = query::joint::answer(&chain, &lib, &request)?;
+    let (sel, report) = (&answer.selection, &answer.report);
     let simulated = if args.simulate {
         watchdog.enter("simulating the motion (--simulate)");
-        let d =
-            deform::joint_retarget(&stored, &goal).map_err(|e| super::query::deform_error(e, &entry.name))?;
         Some(campaign::joint::simulate_check(
             &chain,
-            &d,
-            &report,
+            &answer.deformed()?,
+            report,
             sim::DEFAULT_STEP,
         ))
     } else {
@@ -666,14 +447,13 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
             fmt_num(report.motion_time, 3),
             fmt_given(report.d_bar),
             report.segments,
-            verdict_line(&report).trim_start_matches("verdict: ")
+            verdict_line(report).trim_start_matches("verdict: ")
         );
-        super::plot_joint::draw(plot, &title, &report, &limits, simulated.as_ref().map(|(c, _)| c))?;
+        super::plot_joint::draw(plot, &title, report, &limits, simulated.as_ref().map(|(c, _)| c))?;
     }
     if let Some((path, format, rate)) = emit {
         if report.feasible || args.force {
-            let deformed = deform::joint_retarget(&stored, &goal)
-                .map_err(|e| super::query::deform_error(e, &entry.name))?;
+            let deformed = answer.deformed()?;
             let bytes = std::fs::read(&args.library).map_err(|e| {
                 CliError::input(format!(
                     "--library {}: cannot read it again to fingerprint it ({e})",
@@ -684,9 +464,8 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
                 chain: &chain,
                 library: args.library.display().to_string(),
                 library_hash: blake3::hash(&bytes).to_hex().to_string(),
-                entry: &entry.name,
-                report: &report,
-                verdict: verdict_line(&report),
+                entry: &sel.entry,
+                report,
                 forced: !report.feasible,
             };
             super::emit_joint::write(path, format, rate, &deformed, &meta)?;
@@ -703,36 +482,34 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
             ));
         }
     }
-    let code = if report.feasible { EXIT_OK } else { EXIT_INFEASIBLE };
+    let code = query::joint::exit_code(report);
     let lost = if report.feasible {
         "the report (verdict: feasible)"
     } else {
         "the report (verdict: infeasible)"
     };
     if args.json {
-        let doc = Document {
-            schema_version: 1,
-            mode: "joint",
-            robot: chain.model.name.clone(),
-            robot_file: args.robot.display().to_string(),
-            library: args.library.display().to_string(),
-            selection: &sel,
-            goal: &goal,
-            verdict_line: verdict_line(&report),
-            exit_code: code,
-            report: &report,
+        let outputs = Outputs {
             simulation: simulated.as_ref().map(|(c, v)| Simulation {
                 comparison: c,
                 violations: v,
             }),
         };
-        let text = serde_json::to_string_pretty(&doc)
-            .map_err(|e| CliError::internal(format!("the JSON report could not be written: {e}")))?;
-        print_out(&format!("{text}\n"), lost)?;
+        let doc = JointDocument::new(
+            &chain.model.name,
+            &args.robot,
+            &args.library,
+            &answer,
+            code,
+            outputs,
+        );
+        print_out(&format!("{}\n", doc.to_json()?), lost)?;
+    } else if args.summary {
+        print_out(&summary(&chain.model.name, &args.library, &answer), lost)?;
     } else {
-        let mut text = render(&chain.model.name, &args.library, &sel, &report);
+        let mut text = render(&chain.model.name, &args.library, sel, report);
         if let Some((c, v)) = &simulated {
-            text.push_str(&simulation_lines(&report, c, v));
+            text.push_str(&simulation_lines(report, c, v));
         }
         print_out(&text, lost)?;
     }

@@ -141,6 +141,8 @@ pub fn run(args: &DeformArgs) -> Result<i32, CliError> {
             code,
         )?;
         print_out(&format!("{doc}\n"), &lost)?;
+    } else if cfg.summary {
+        print_out(&text::summary(&q), &lost)?;
     } else {
         let mut extra = String::new();
         if let Some(s) = &simulation {

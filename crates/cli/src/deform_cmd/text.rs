@@ -263,6 +263,57 @@ pub fn render(q: &Query<'_>, extra: &str) -> String {
     s
 }
 
+/// `--summary`: the header line (robot, library, entry), the verdict line, then per joint
+/// its smallest relative torque margin under the deciding bound (the sound per-joint bound,
+/// or the paper's scalar (34) against each joint's tau_max) and the interval where it binds.
+pub fn summary(q: &Query<'_>) -> String {
+    let (r, h) = (q.report(), &q.header);
+    let e = &h.entry;
+    let mut s = format!(
+        "robot: {} ({}), library: {}, entry: {} (#{}, {}, distance {} m)\n",
+        shown(&h.robot.name),
+        shown(&h.robot.file),
+        shown(&h.library.file),
+        shown(&e.name),
+        e.index,
+        e.selected_by,
+        fmt_num(e.distance, 4)
+    );
+    let _ = writeln!(s, "{}", verdict_line(r, h));
+    for j in 0..3 {
+        let tau_max = h.robot.tau_max[j];
+        let bound = |ir: &deform::IntervalReport| match r.decided_by {
+            deform::BoundKind::Sound => ir.tau_sound[j],
+            deform::BoundKind::Paper => ir.tau_paper,
+        };
+        // the first interval of the largest bound; a NaN bound binds (it proves nothing)
+        let mut worst: Option<(usize, f64)> = None;
+        for (k, ir) in r.intervals.iter().enumerate() {
+            let b = bound(ir);
+            if worst.is_none_or(|(_, wb)| !wb.is_nan() && (b > wb || b.is_nan())) {
+                worst = Some((k, b));
+            }
+        }
+        let line = match worst {
+            Some((k, b)) => {
+                let ir = &r.intervals[k];
+                format!(
+                    "{}  margin {:>6.1} %  (bound {} of {} N m on [{:.3}, {:.3}] s)",
+                    joint(j),
+                    100.0 * (tau_max - b) / tau_max,
+                    fmt_num(b, 3),
+                    fmt_num(tau_max, 3),
+                    ir.t0,
+                    ir.t1
+                )
+            }
+            None => format!("{}  margin -  (no interval)", joint(j)),
+        };
+        let _ = writeln!(s, "{line}");
+    }
+    s
+}
+
 /// The fallback lines of the text output: each step as it ran, then the outcome. A step's
 /// best attempt is a full check's margin, or (a failed early-exit check) the first failure
 /// it found, which is not the smallest margin.

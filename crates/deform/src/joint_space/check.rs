@@ -127,6 +127,7 @@ impl JointSettings {
 
 /// Which kinematic limit a verdict refers to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum LimitKind {
     /// q_min <= q <= q_max.
     Position,
@@ -134,8 +135,11 @@ pub enum LimitKind {
     Velocity,
 }
 
-/// Why a deformed joint-space motion is or is not accepted.
+/// Why a deformed joint-space motion is or is not accepted. Serialised as an object with its
+/// `kind` (`feasible`, `torque_limit`, `joint_limit`, `tracking_unbounded`) beside its details
+/// (a joint limit's position or velocity as `limit`), the planar3 verdict's shape and names.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum JointVerdict {
     /// Every torque bound is within its limit, and the desired positions and velocities are
     /// proven within theirs on every interval.
@@ -159,6 +163,7 @@ pub enum JointVerdict {
         /// Joint (0-based).
         joint: usize,
         /// Position or velocity.
+        #[serde(rename = "limit")]
         kind: LimitKind,
         /// A sampled point violates the limit.
         certain: bool,
