@@ -76,14 +76,21 @@ class Library:
     def __len__(self) -> int: ...
 
 class Report:
-    """The answer to one Session.deform: verdict, margins, per-interval bounds (one row per
-    interval of the superimposed grid), the entry, the fallbacks' record."""
+    """The answer to one Session.deform, of either library kind (`kind`): verdict, margins,
+    per-interval bounds (one row per interval of the superimposed grid, one column per joint,
+    in `joint_names` order), the entry, the fallbacks' record (planar3). An attribute of the
+    other kind raises AttributeError naming the one to use."""
 
+    @property
+    def kind(self) -> str:
+        """ "planar3" or "joint". """
     @property
     def feasible(self) -> bool: ...
     @property
-    def verdict(self) -> str:
-        """ "feasible", "torque_limit" or "workspace". """
+    def verdict(self) -> Dict[str, Any]:
+        """The JSON document's verdict: {"kind": "feasible" | "torque_limit" | "workspace"
+        (planar3) | "joint_limit" | "tracking_unbounded" (joint space), ...details}; `joint`
+        is 0-based into joint_names."""
     @property
     def verdict_line(self) -> str: ...
     @property
@@ -109,21 +116,27 @@ class Report:
     @property
     def fallback(self) -> Optional[Dict[str, Any]]: ...
     @property
-    def tau_max(self) -> _F64: ...
+    def joint_names(self) -> List[str]:
+        """planar3: ["joint 1", "joint 2", "joint 3"]; a chain: its robot file's names."""
+    @property
+    def tau_max(self) -> _F64:
+        """(n,)"""
     @property
     def t0(self) -> _F64: ...
     @property
     def t1(self) -> _F64: ...
     @property
+    def tau_paper(self) -> _F64: ...
+    @property
+    def margins(self) -> _F64:
+        """(intervals, n): tau_max minus the sound bound."""
+    @property
+    def relative_margins(self) -> _F64: ...
+    # planar3 only
+    @property
     def tau_sound(self) -> _F64: ...
     @property
     def tau_paper_joint(self) -> _F64: ...
-    @property
-    def tau_paper(self) -> _F64: ...
-    @property
-    def margins(self) -> _F64: ...
-    @property
-    def relative_margins(self) -> _F64: ...
     @property
     def q2_range(self) -> _F64: ...
     @property
@@ -132,16 +145,42 @@ class Report:
     def edot(self) -> _F64: ...
     @property
     def u(self) -> _F64: ...
+    # joint space only: (intervals, n), and (n,) for the tracking bounds
+    @property
+    def torque_lo(self) -> _F64: ...
+    @property
+    def torque_hi(self) -> _F64: ...
+    @property
+    def tau_bound(self) -> _F64:
+        """max(|torque_lo|, |torque_hi|), the sound torque bound."""
+    @property
+    def q_lo(self) -> _F64: ...
+    @property
+    def q_hi(self) -> _F64: ...
+    @property
+    def qd_abs(self) -> _F64: ...
+    @property
+    def qdd_abs(self) -> _F64: ...
+    @property
+    def e_max(self) -> _F64: ...
+    @property
+    def edot_max(self) -> _F64: ...
+    @property
+    def u_max(self) -> _F64: ...
     def sample(self, rate: float) -> Tuple[_F64, _F64, _F64, _F64, _F64]:
-        """(t, q, qdot, qddot, tau) at `rate` Hz, as `deform --emit` samples."""
+        """(t, q, qdot, qddot, tau) at `rate` Hz, as `deform --emit` samples: (rows,) and
+        (rows, n)."""
     def to_dict(self) -> Dict[str, Any]:
-        """deform --json's document (same keys and values)."""
+        """deform --json's document of the library's kind (same keys and values)."""
     def to_json(self) -> str: ...
 
 class Session:
-    """A robot and its open planar3 library, queried many times; usable from several threads."""
+    """A robot and its open library (planar3 or joint space), queried many times; usable
+    from several threads. A joint-space library needs its chain's robot file."""
 
     def __init__(self, library: Union[Library, _Path], robot: Optional[_Path] = None) -> None: ...
+    @property
+    def kind(self) -> str: ...
     @property
     def robot(self) -> str: ...
     @property
@@ -149,10 +188,14 @@ class Session:
     @property
     def library_file(self) -> str: ...
     @property
+    def dof(self) -> int: ...
+    @property
+    def joint_names(self) -> List[str]: ...
+    @property
     def tau_max(self) -> _F64: ...
     def deform(
         self,
-        goal: Sequence[float],
+        goal: Optional[Sequence[float]] = None,
         start: Optional[Sequence[float]] = None,
         time: Optional[float] = None,
         disturbance: Optional[float] = None,
@@ -165,7 +208,13 @@ class Session:
         split_tolerance: Optional[float] = None,
         refine_budget: Optional[int] = None,
         bound: Optional[str] = None,
-    ) -> Report: ...
+        goal_pose: Optional[Sequence[float]] = None,
+        goal_twist: Optional[Sequence[float]] = None,
+    ) -> Report:
+        """planar3: goal/start are (x, y, phi, xdot, ydot, phidot), goal required. Joint
+        space: goal/start are 2n numbers (--goal-q, --start-q), or goal_pose (+ goal_twist);
+        disturbance is --d-bar; gains, fallbacks, allow_retime, split_* and bound are
+        planar3's and raise BadInput."""
 
 class BakeResult:
     path: str

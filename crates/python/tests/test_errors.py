@@ -36,8 +36,8 @@ def test_bad_robot_file(tmp_path):
         lte_motion.Session(LIBRARY, robot=str(f))
 
 
-def test_joint_library_session_refused():
-    with pytest.raises(lte_motion.BadInput, match="joint-space library"):
+def test_joint_library_session_needs_its_robot():
+    with pytest.raises(lte_motion.BadInput, match="joint-space library needs its chain's robot file"):
         lte_motion.Session("trajectories/panda.lib")
 
 

@@ -82,14 +82,15 @@ def test_readme_queries(session, query):
 
 def test_readme_paper_query_is_feasible(session):
     r = assert_parity(session, goal=PAPER_GOAL, time=1.0)
-    assert r.feasible and r.verdict == "feasible"
+    assert r.feasible and r.verdict == {"kind": "feasible"}
     assert r.verdict_line.startswith("verdict: FEASIBLE")
 
 
 def test_infeasible_is_a_report(session):
     r = session.deform(goal=PAPER_GOAL, time=0.3, fallbacks="none")
     assert not r.feasible
-    assert r.verdict != "feasible" and r.margin < 0
+    assert r.verdict["kind"] != "feasible" and r.margin < 0
+    assert r.verdict == r.to_dict()["verdict"]
     assert r.to_dict()["exit_code"] == 3
 
 
