@@ -615,6 +615,7 @@ impl Plan<'_> {
             robot_fingerprint: self.spec.fingerprint,
             entries,
             constants: self.constants.clone(),
+            robot: Some(self.spec.robot_file.clone()),
         }
     }
 

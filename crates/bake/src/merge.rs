@@ -24,7 +24,12 @@ pub fn merge_files(inputs: &[PathBuf], spec: Option<&BakeSpec>) -> Result<Librar
             robot_fingerprint: lib.robot_fingerprint,
             entries: Vec::new(),
             constants: lib.constants.clone(),
+            robot: None,
         });
+        // the shards of one robot carry the same model; keep the first robot file carried
+        if m.robot.is_none() {
+            m.robot = lib.robot.clone();
+        }
         if lib.robot_fingerprint != m.robot_fingerprint {
             return Err(BakeError::Input(format!(
                 "{}: baked for robot `{}` with other parameters than {} (robot `{}`); merge only shards of one robot",
@@ -101,5 +106,11 @@ fn in_spec_order(
             missing[0]
         )));
     }
-    Ok(Library { entries, ..lib })
+    // shards of an older format carry no robot: the spec's file is the robot they were baked for
+    let robot = lib.robot.or_else(|| Some(spec.robot_file.clone()));
+    Ok(Library {
+        entries,
+        robot,
+        ..lib
+    })
 }

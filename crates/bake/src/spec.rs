@@ -338,6 +338,8 @@ pub struct BakeSpec {
     pub robot_path: PathBuf,
     /// The robot.
     pub arm: Planar3,
+    /// The robot file's text, which the library carries.
+    pub robot_file: library::RobotFile,
     /// The robot's fingerprint.
     pub fingerprint: [u8; 32],
     /// Solver settings.
@@ -600,9 +602,9 @@ impl BakeSpec {
         let raw: RawSpec = toml::from_str(text).map_err(|e| ctx.parse_error(&e))?;
 
         let robot_path = path.parent().unwrap_or(Path::new("")).join(raw.robot.get_ref());
-        let robot_spec = robot::RobotSpec::from_file(&robot_path)
+        // read once: the model and the text the library carries come from the same bytes
+        let (robot_file, arm) = library::RobotFile::read_planar3(&robot_path)
             .map_err(|e| ctx.err(&raw.robot.span(), "robot", e.to_string().replace('\n', " ")))?;
-        let arm = Planar3::from_spec(&robot_spec);
         let fingerprint = arm.fingerprint();
 
         let solver = solver_config(&ctx, &raw.solver.max_iter)?;
@@ -817,6 +819,7 @@ impl BakeSpec {
             path: path.to_path_buf(),
             robot_path,
             arm,
+            robot_file,
             fingerprint,
             solver,
             entries,

@@ -241,6 +241,7 @@ fn check_structure_refuses_another_robot_joint_list_or_entry_list() {
             },
             trajectory: None,
         }],
+        robot: None,
     };
     assert_eq!(check_joint_structure(&lib, &spec), None);
     let mut other = lib.clone();

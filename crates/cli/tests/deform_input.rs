@@ -107,9 +107,10 @@ fn libraries_that_cannot_be_used() {
     let robot = dir.join("other.toml");
     std::fs::write(&robot, other).unwrap();
     let lib = lib_args();
+    // (a library that carries its robot names the parameter: tests/carried_robot.rs)
     assert_input_error(
         &[&lib[0], &lib[1], "--robot", robot.to_str().unwrap(), GOAL],
-        &["baked for robot", "other parameters"],
+        &["other.toml", "the robot", "was baked for"],
     );
     // empty, and without a solved entry
     let base = library::read(library()).unwrap();
@@ -172,7 +173,7 @@ fn entries_and_output_files_that_do_not_exist() {
     let txt = dir.join("motion.txt");
     bad(
         &[GOAL, "--emit", txt.to_str().unwrap()],
-        &["--emit", "*.csv or *.json"],
+        &["--emit", "*.csv, *.json or *.yaml"],
     );
     let csv = dir.join("motion.csv");
     bad(

@@ -25,6 +25,7 @@ fn library(dir: &std::path::Path) -> PathBuf {
         robot_fingerprint: chain.fingerprint(),
         joint_names: chain.joint_names(),
         entries: vec![far, near],
+        robot: None,
     };
     let path = dir.join("panda.lib");
     library::format::joint::write(&path, &lib).unwrap();
@@ -163,7 +164,7 @@ fn an_infeasible_motion_exits_3_and_bad_input_exits_2_with_one_line() {
     assert!(out.contains("INFEASIBLE in fact"), "{out}");
     let refused = [
         (vec!["--robot", "configs/planar3.toml"], "not a planar3 file"),
-        (vec!["--robot", "robots/ur5.toml"], "--library"),
+        (vec!["--robot", "robots/ur5.toml"], "was baked for"),
         (
             vec!["--robot", "robots/panda.toml", "--goal-q", "1,2,3"],
             "takes 14 comma-separated numbers",

@@ -210,7 +210,7 @@ fn help_teaches_every_flag_exit_codes_and_the_example() {
         "[default: 74,66,58]",
         "[default: 0.01]",
         "[default: sound]",
-        "[default: configs/planar3.toml]",
+        "[default: the robot the library carries]",
         "(N m, >= 0)",
         "(1/s^2, each > 0)",
         "Exit codes:",

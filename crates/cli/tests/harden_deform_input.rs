@@ -155,7 +155,7 @@ fn robot_and_library_files_that_cannot_be_used() {
         (
             "v1.lib",
             [&bytes[..8], &1u32.to_le_bytes()[..], &bytes[12..]].concat(),
-            "format version 1 is no longer read (this build reads versions 2 to 3); re-bake it with `ocp-bake`",
+            "format version 1 is no longer read (this build reads versions 2 to 4); re-bake it with `ocp-bake`",
         ),
         (
             "index.lib",

@@ -79,6 +79,7 @@ fn small_library(name_len: usize) -> Library {
         robot_fingerprint: [9; 32],
         entries: vec![],
         constants: None,
+        robot: None,
     }
 }
 

@@ -14,6 +14,7 @@ fn library_with(arm: &robot::Planar3, constants: Option<deform::WorkspaceConstan
         robot_fingerprint: arm.fingerprint(),
         entries: Vec::new(),
         constants,
+        robot: None,
     }
 }
 

@@ -1,6 +1,6 @@
 //! The library file format: the only module that knows bincode.
 //!
-//! Layout, format version 3 (all integers little-endian):
+//! Layout, format version 4 (all integers little-endian):
 //!
 //! | bytes | field |
 //! |---|---|
@@ -9,7 +9,7 @@
 //! | 32 | robot fingerprint (BLAKE3 of the robot's parameters) |
 //! | 8  | index length (u64) |
 //! | 32 | BLAKE3 checksum of the index |
-//! | .. | index: bincode 2 (standard config, size-limited) of the robot name and fingerprint, one record per entry (its [`EntryOutline`], and the offset, length and BLAKE3 checksum of its payload) and the workspace constants |
+//! | .. | index: bincode 2 (standard config, size-limited) of the robot name and fingerprint, one record per entry (its [`EntryOutline`], and the offset, length and BLAKE3 checksum of its payload), the workspace constants and the robot file the library was baked from ([`RobotFile`](crate::RobotFile)) |
 //! | .. | entry payloads, back to back in entry order: bincode 2 of the trajectory and the interval summaries |
 //!
 //! Why an index: a one-shot `deform` reads the header and the index (a few hundred bytes an
@@ -19,10 +19,16 @@
 //! The index says where each payload lies, and the payloads must tile the rest of the file
 //! exactly, so truncation and trailing bytes are found from the index and the file's size.
 //!
+//! Version 4 adds, at the end of the index, the text of the robot file the entries were baked
+//! from (planar3 TOML, or a chain's overlay and URDF), so that the library alone rebuilds its
+//! robot; its rebuild must give the header's fingerprint
+//! ([`RobotFile::planar3`](crate::RobotFile::planar3)). Versions 2 and 3 are still read (no
+//! robot: the tools then need a robot file, and `ocp-bake upgrade` attaches one).
+//!
 //! Version 3 adds each entry's [`Optimality`](crate::Optimality) (the second-order check and
 //! the multi-start's starts) at the end of its index record. Version 2, the same layout without
 //! it, is still read (its entries with `Optimality::default()`: not checked, no starts), so
-//! that older libraries load; a bake writes version 3.
+//! that older libraries load; a bake writes the current version.
 //!
 //! Version 1 (one checksummed bincode payload of the whole [`Library`]) is refused with
 //! [`LibraryError::OldVersion`]: re-bake. bincode is unmaintained upstream; keeping it
@@ -41,7 +47,7 @@ use std::sync::Mutex;
 /// The file's magic bytes.
 pub const MAGIC: [u8; 8] = *b"LTELIB\r\n";
 /// The format version this build writes.
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 /// The oldest format version this build reads (version 2: without the entries' optimality).
 pub const OLDEST_READ_VERSION: u32 = 2;
 /// Header length in bytes.
@@ -492,9 +498,20 @@ struct Index {
     entries: Vec<Record>,
     #[serde(with = "constants_wire")]
     constants: Option<WorkspaceConstants>,
+    robot: Option<crate::RobotFile>,
 }
 
-/// A version-2 index: [`Index`] with version-2 records.
+/// A version-3 index: [`Index`] without the robot.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct IndexV3 {
+    robot_name: String,
+    robot_fingerprint: [u8; 32],
+    entries: Vec<Record>,
+    #[serde(with = "constants_wire")]
+    constants: Option<WorkspaceConstants>,
+}
+
+/// A version-2 index: [`IndexV3`] with version-2 records.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct IndexV2 {
     robot_name: String,
@@ -504,32 +521,52 @@ struct IndexV2 {
     constants: Option<WorkspaceConstants>,
 }
 
-/// Decodes an index of format `version` (3, or 2 read as 3 with default optimality).
+/// Decodes an index of format `version` (4; 3 read as 4 without a robot; 2 also with default
+/// optimality).
 fn decode_index(bytes: &[u8], version: u32) -> Result<Index, bincode::error::DecodeError> {
-    if version == 2 {
-        let v2: IndexV2 = decode_section(bytes)?;
-        return Ok(Index {
-            robot_name: v2.robot_name,
-            robot_fingerprint: v2.robot_fingerprint,
-            entries: v2.entries.into_iter().map(|r| r.0).collect(),
-            constants: v2.constants,
-        });
+    match version {
+        2 => {
+            let v2: IndexV2 = decode_section(bytes)?;
+            Ok(Index {
+                robot_name: v2.robot_name,
+                robot_fingerprint: v2.robot_fingerprint,
+                entries: v2.entries.into_iter().map(|r| r.0).collect(),
+                constants: v2.constants,
+                robot: None,
+            })
+        }
+        3 => {
+            let v3: IndexV3 = decode_section(bytes)?;
+            Ok(Index {
+                robot_name: v3.robot_name,
+                robot_fingerprint: v3.robot_fingerprint,
+                entries: v3.entries,
+                constants: v3.constants,
+                robot: None,
+            })
+        }
+        _ => decode_section(bytes),
     }
-    decode_section(bytes)
 }
 
 /// Encodes an index in the layout of format `version` (for [`reseal`], which keeps a file's
 /// version).
 fn encode_index(index: Index, version: u32) -> Vec<u8> {
-    if version == 2 {
-        return encode(&IndexV2 {
+    match version {
+        2 => encode(&IndexV2 {
             robot_name: index.robot_name,
             robot_fingerprint: index.robot_fingerprint,
             entries: index.entries.into_iter().map(RecordV2).collect(),
             constants: index.constants,
-        });
+        }),
+        3 => encode(&IndexV3 {
+            robot_name: index.robot_name,
+            robot_fingerprint: index.robot_fingerprint,
+            entries: index.entries,
+            constants: index.constants,
+        }),
+        _ => encode(&index),
     }
-    encode(&index)
 }
 
 /// The index as encoded: borrows the library instead of copying it.
@@ -540,6 +577,7 @@ struct IndexOut<'a> {
     entries: &'a [Record],
     #[serde(serialize_with = "constants_wire::serialize")]
     constants: &'a Option<WorkspaceConstants>,
+    robot: &'a Option<crate::RobotFile>,
 }
 
 /// An entry's payload as decoded.
@@ -572,19 +610,21 @@ fn encode<T: Serialize>(value: &T) -> Vec<u8> {
         .expect("library data encodes")
 }
 
-/// Decodes one section (the index or an entry payload) with bincode's limit at most 8 times
-/// its length (and at least 64 KiB).
+/// Decodes one section (the index or an entry payload) with bincode's limit between 2 and 16
+/// times its length (and at least 64 KiB).
 ///
 /// bincode allocates a string's bytes (`vec![0; len]`) before it reads them, checking `len`
 /// only against the limit: with a fixed limit of [`MAX_PAYLOAD`], a 9-byte payload whose
-/// checksum was fixed up made the decoder allocate 1 GiB. Only strings claim against the
-/// limit here (serde's sequences cap their preallocation at 1 MiB themselves), and their
-/// bytes are stored verbatim, so a limit of the section's length never refuses a genuine
-/// library. The limit is a const generic, hence the tiers.
+/// checksum was fixed up made the decoder allocate 1 GiB. What claims against the limit adds
+/// up to about the section's length (strings their bytes, stored verbatim; sequences of
+/// numbers their 8 bytes an element, as stored), and a genuine section never claims twice its
+/// length: a limit of the section's length alone refused a joint library whose body, with the
+/// robot's URDF, came within 1 % of its power of two. The limit is a const generic, hence the
+/// tiers.
 fn decode_section<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, bincode::error::DecodeError> {
     macro_rules! tiers {
         ($($shift:literal),*) => {$(
-            if bytes.len() <= 1usize << $shift {
+            if bytes.len() <= 1usize << ($shift - 1) {
                 let cfg = bincode::config::standard().with_limit::<{ 1usize << $shift }>();
                 let (value, used) = bincode::serde::decode_from_slice(bytes, cfg)?;
                 if used != bytes.len() {
@@ -597,7 +637,7 @@ fn decode_section<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, bin
             }
         )*};
     }
-    tiers!(16, 19, 22, 25, 28, 30);
+    tiers!(16, 19, 22, 25, 28, 31);
     // the readers refuse sections beyond MAX_PAYLOAD = 2^30 before decoding
     Err(bincode::error::DecodeError::LimitExceeded)
 }
@@ -807,6 +847,20 @@ pub fn reseal(bytes: &[u8]) -> Vec<u8> {
 
 /// Serialises a library to bytes (header, index, entry payloads).
 pub fn to_bytes(lib: &Library) -> Vec<u8> {
+    to_bytes_as(lib, FORMAT_VERSION)
+}
+
+/// Serialises a library in the layout of format `version` (from [`OLDEST_READ_VERSION`] to
+/// [`FORMAT_VERSION`]; what an older layout has no field for is left out): for tests that an
+/// older library still loads and re-encodes to its own bytes.
+///
+/// # Panics
+/// On a version outside that range (a caller's bug).
+pub fn to_bytes_as(lib: &Library, version: u32) -> Vec<u8> {
+    assert!(
+        (OLDEST_READ_VERSION..=FORMAT_VERSION).contains(&version),
+        "no layout of format version {version}"
+    );
     let mut payloads = Vec::new();
     let records: Vec<Record> = lib
         .entries
@@ -826,13 +880,25 @@ pub fn to_bytes(lib: &Library) -> Vec<u8> {
             r
         })
         .collect();
-    let index = encode(&IndexOut {
-        robot_name: &lib.robot_name,
-        robot_fingerprint: &lib.robot_fingerprint,
-        entries: &records,
-        constants: &lib.constants,
-    });
-    frame(&lib.robot_fingerprint, &index, &payloads)
+    let index = if version == FORMAT_VERSION {
+        encode(&IndexOut {
+            robot_name: &lib.robot_name,
+            robot_fingerprint: &lib.robot_fingerprint,
+            entries: &records,
+            constants: &lib.constants,
+            robot: &lib.robot,
+        })
+    } else {
+        let index = Index {
+            robot_name: lib.robot_name.clone(),
+            robot_fingerprint: lib.robot_fingerprint,
+            entries: records,
+            constants: lib.constants.clone(),
+            robot: None,
+        };
+        encode_index(index, version)
+    };
+    frame_version(version, &lib.robot_fingerprint, &index, &payloads)
 }
 
 /// Parses a whole library from bytes read from `path` (used in messages only), verifying
@@ -850,6 +916,7 @@ pub fn from_bytes(bytes: &[u8], path: &str) -> Result<Library, LibraryError> {
         robot_fingerprint: index.robot_fingerprint,
         entries,
         constants: index.constants,
+        robot: index.robot,
     })
 }
 
@@ -949,9 +1016,25 @@ impl LibraryFile {
         &self.path
     }
 
-    /// The file's format version (2 or 3).
+    /// The file's format version (2 to [`FORMAT_VERSION`]).
     pub fn version(&self) -> u32 {
         self.version
+    }
+
+    /// The robot file the library carries (`None` before format version 4).
+    pub fn robot(&self) -> Option<&crate::RobotFile> {
+        self.index.robot.as_ref()
+    }
+
+    /// What the library says of its robot: to rebuild it, or check a robot file against it.
+    pub fn robot_of(&self) -> crate::RobotOf<'_> {
+        crate::RobotOf {
+            library: &self.path,
+            version: self.version,
+            name: &self.index.robot_name,
+            fingerprint: &self.index.robot_fingerprint,
+            carried: self.index.robot.as_ref(),
+        }
     }
 
     /// The robot name stored in the file.
@@ -1039,6 +1122,7 @@ impl LibraryFile {
             robot_fingerprint: self.index.robot_fingerprint,
             entries,
             constants: self.index.constants,
+            robot: self.index.robot,
         })
     }
 }
@@ -1140,6 +1224,7 @@ mod tests {
             robot_fingerprint: [3; 32],
             entries: vec![entry("a", 3), entry("b", 4), entry("c", 2)],
             constants: None,
+            robot: None,
         }
     }
 
@@ -1243,7 +1328,7 @@ mod tests {
         assert_eq!(back, expected);
         assert_eq!(file_version(&reseal(&v2)), Some(2));
         assert_eq!(reseal(&v2), v2, "a sound version-2 file reseals to itself");
-        // written again, it is version 3
+        // written again, it is the current version
         assert_eq!(file_version(&to_bytes(&back)), Some(FORMAT_VERSION));
     }
 

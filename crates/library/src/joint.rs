@@ -47,11 +47,29 @@ pub struct JointLibrary {
     pub joint_names: Vec<String>,
     /// The entries.
     pub entries: Vec<JointEntry>,
+    /// The robot file (overlay and URDF) the entries were baked from, carried so that the
+    /// library alone rebuilds its chain (absent in joint format version 1).
+    pub robot: Option<crate::RobotFile>,
 }
 
 impl JointLibrary {
     /// Number of joints.
     pub fn dof(&self) -> usize {
         self.joint_names.len()
+    }
+
+    /// What the library says of its robot; `path` names it in messages.
+    pub fn robot_of<'a>(&'a self, path: &'a str) -> crate::RobotOf<'a> {
+        crate::RobotOf {
+            library: path,
+            version: if self.robot.is_some() {
+                crate::format::joint::JOINT_FORMAT_VERSION
+            } else {
+                1
+            },
+            name: &self.robot_name,
+            fingerprint: &self.robot_fingerprint,
+            carried: self.robot.as_ref(),
+        }
     }
 }

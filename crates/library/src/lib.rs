@@ -6,6 +6,7 @@
 
 pub mod format;
 pub mod joint;
+pub mod robot_file;
 pub mod types;
 
 pub use collocation::{
@@ -13,6 +14,7 @@ pub use collocation::{
 };
 pub use format::{LibraryError, LibraryFile, file_version, read, read_for_robot, write};
 pub use joint::{JointEntry, JointLibrary};
+pub use robot_file::{RobotFile, RobotFileError, RobotOf};
 pub use types::*;
 
 use serde::{Deserialize, Serialize};
@@ -29,4 +31,7 @@ pub struct Library {
     /// The robot's workspace constants, computed once at bake time (absent: the reader
     /// computes them).
     pub constants: Option<WorkspaceConstants>,
+    /// The robot file the entries were baked from, carried so that the library alone
+    /// rebuilds its robot (absent in libraries of format version 3 and older).
+    pub robot: Option<RobotFile>,
 }

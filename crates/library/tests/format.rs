@@ -98,6 +98,7 @@ fn sample_library() -> Library {
         robot_fingerprint: arm.fingerprint(),
         entries: vec![entry("a", true), entry("b", false)],
         constants: Some(sample_constants()),
+        robot: None,
     }
 }
 
@@ -317,7 +318,7 @@ fn a_version_1_file_is_refused_with_the_fix() {
     assert!(matches!(e, LibraryError::OldVersion { found: 1, .. }), "{e}");
     assert_eq!(
         e.to_string(),
-        "old.lib: library format version 1 is no longer read (this build reads versions 2 to 3); re-bake it with `ocp-bake`"
+        "old.lib: library format version 1 is no longer read (this build reads versions 2 to 4); re-bake it with `ocp-bake`"
     );
     let (_d, p) = tmp("old.lib");
     std::fs::write(&p, &b).unwrap();
@@ -453,8 +454,9 @@ fn a_missing_file_names_the_path() {
     assert!(e.to_string().contains("/nonexistent/p.lib"));
 }
 
-/// The shipped libraries read into the typed constants and write back to the same bytes:
-/// the typed [`WorkspaceConstants`] keep the index layout of format version 2 exactly.
+/// The shipped libraries read into the typed constants and write back to the same bytes in
+/// their own format version: the typed [`WorkspaceConstants`] keep the index layout of format
+/// version 2 exactly, and a version-3 library (no robot) is still read as it was written.
 #[test]
 fn shipped_libraries_re_encode_byte_identical() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../trajectories");
@@ -467,9 +469,19 @@ fn shipped_libraries_re_encode_byte_identical() {
             .as_ref()
             .expect("the shipped libraries store their constants");
         assert!(k.is_well_formed() && k.m_inv_table.len() == M_INV_CELLS * M_INV_CELLS);
+        let version = format::file_version(&bytes).unwrap();
         assert!(
-            format::to_bytes(&lib) == bytes,
+            format::to_bytes_as(&lib, version) == bytes,
             "{name} re-encodes to other bytes"
         );
+        // written in the current format, it reads back to the same library (and the robot)
+        let mut with_robot = lib.clone();
+        with_robot.robot = Some(library::RobotFile::Planar3 {
+            file: "configs/planar3.toml".into(),
+            toml: "name = \"x\"".into(),
+        });
+        let now = format::to_bytes(&with_robot);
+        assert_eq!(format::file_version(&now), Some(format::FORMAT_VERSION));
+        assert_eq!(format::from_bytes(&now, name).unwrap(), with_robot);
     }
 }

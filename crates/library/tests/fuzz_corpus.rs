@@ -216,6 +216,7 @@ fn hostile_length_fields_behind_a_valid_checksum_allocate_nothing_large() {
             optimality: Default::default(),
         }],
         constants: None,
+        robot: None,
     };
     let good = to_bytes(&lib);
     assert!(from_bytes(&good, "good").is_ok());
@@ -288,6 +289,7 @@ fn the_tiers_never_refuse_a_genuine_library_with_long_strings() {
         robot_fingerprint: [1; 32],
         entries: vec![],
         constants: None,
+        robot: None,
     };
     let bytes = to_bytes(&lib);
     assert!(bytes.len() > 1 << 16, "crosses the first tier");

@@ -152,21 +152,42 @@ pub fn check_poses(
     Ok(())
 }
 
-/// The session of a one-shot query: the robot file read, the boundary poses checked against
-/// it, the library opened for it, a goal that overflows the selection metric refused. The
-/// constants baked into the library spare the query the workspace analysis; a library
-/// without them (or from another analysis version) has them computed.
+/// The robot file an older library (one that carries no robot) is read with when no robot
+/// file is given, relative to the working directory.
+pub const DEFAULT_ROBOT: &str = "configs/planar3.toml";
+
+/// The session of a one-shot query: the library opened, its robot rebuilt from the robot file
+/// it carries (or `robot` when given, which must be that robot; an older library without one
+/// needs `robot` or [`DEFAULT_ROBOT`]), the boundary poses checked against it, a goal that
+/// overflows the selection metric refused. Returns the session and how messages name the
+/// robot's source. The constants baked into the library spare the query the workspace
+/// analysis; a library without them (or from another analysis version) has them computed.
 pub fn open_session(
-    robot: &Path,
+    robot: Option<&Path>,
     library: &Path,
     goal: &BoundaryState,
     start: Option<&BoundaryState>,
-) -> Result<Session, QueryError> {
-    let arm = load_robot(robot)?;
+) -> Result<(Session, String), QueryError> {
+    let (lib, arm, robot_source) = open_library(library, robot)?;
     check_poses(&arm, goal, start)?;
-    let lib = load_library(library, &arm)?;
     refuse_overflowing_goal(goal, start, &lib)?;
-    Ok(Session::new(arm, lib))
+    Ok((Session::new(arm, lib), robot_source))
+}
+
+/// The library at `path` (header and index) and its robot, with the robot file `robot` when
+/// given ([`library::RobotOf::planar3`]); refuses a library with nothing to deform.
+pub fn open_library(path: &Path, robot: Option<&Path>) -> Result<(LibraryFile, Planar3, String), QueryError> {
+    if let Some(r) = robot {
+        // a bad robot file is the first fault named, whatever the library
+        library::RobotFile::read_planar3(r).map_err(|e| QueryError::input(e.to_string()))?;
+    }
+    let lib = LibraryFile::open(path).map_err(|e| QueryError::input(e.to_string()))?;
+    let (arm, source) = lib
+        .robot_of()
+        .planar3(robot, Path::new(DEFAULT_ROBOT))
+        .map_err(|e| QueryError::input(e.to_string()))?;
+    usable(&lib, path)?;
+    Ok((lib, arm, source))
 }
 
 /// The library's header and index (no entry payload is read), refusing one of another robot
@@ -174,6 +195,12 @@ pub fn open_session(
 pub fn load_library(path: &Path, arm: &Planar3) -> Result<LibraryFile, QueryError> {
     let lib = LibraryFile::open_for_robot(path, &arm.fingerprint(), &arm.name)
         .map_err(|e| QueryError::input(e.to_string()))?;
+    usable(&lib, path)?;
+    Ok(lib)
+}
+
+/// Refuses a library with no entries, or none solved.
+fn usable(lib: &LibraryFile, path: &Path) -> Result<(), QueryError> {
     let path = path.display();
     if lib.is_empty() {
         return Err(QueryError::input(format!(
@@ -187,7 +214,7 @@ pub fn load_library(path: &Path, arm: &Planar3) -> Result<LibraryFile, QueryErro
             lib.len()
         )));
     }
-    Ok(lib)
+    Ok(())
 }
 
 /// Refuses a goal (or start) so large that the selection metric overflows against every solved

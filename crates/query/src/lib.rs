@@ -27,9 +27,9 @@ mod verdict;
 pub use document::{Document, NoOutputs, SCHEMA_VERSION};
 pub use errors::{deform_error, pose_message, session_error};
 pub use header::{
-    DeformationInfo, EntryInfo, GridInfo, Header, LibraryInfo, QueryInfo, RobotInfo, answer, check_poses,
-    entry_index, load_library, load_robot, open_session, refuse_overflow, refuse_overflowing_goal,
-    select_entry,
+    DEFAULT_ROBOT, DeformationInfo, EntryInfo, GridInfo, Header, LibraryInfo, QueryInfo, RobotInfo, answer,
+    check_poses, entry_index, load_library, load_robot, open_library, open_session, refuse_overflow,
+    refuse_overflowing_goal, select_entry,
 };
 pub use samples::{MAX_EMIT_BYTES, MAX_EMIT_ROWS, MAX_ROW_BYTES, SampleTimes};
 pub use verdict::{joint_label, kind_name, verdict_line};

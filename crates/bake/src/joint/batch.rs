@@ -235,6 +235,7 @@ impl JointPlan<'_> {
             robot_fingerprint: self.spec.fingerprint,
             joint_names: self.spec.chain.joint_names(),
             entries,
+            robot: Some(self.spec.robot_file.clone()),
         }
     }
 
@@ -364,6 +365,10 @@ pub fn merge_joint_files(inputs: &[PathBuf], spec: Option<&JointSpec>) -> Result
             entries: Vec::new(),
             ..lib.clone()
         });
+        // the shards of one robot carry the same model; keep the first robot file carried
+        if m.robot.is_none() {
+            m.robot = lib.robot.clone();
+        }
         if lib.robot_fingerprint != m.robot_fingerprint || lib.joint_names != m.joint_names {
             return Err(BakeError::Input(format!(
                 "{}: baked for robot `{}` with other parameters than {} (robot `{}`); merge only shards of one robot",
@@ -429,5 +434,11 @@ pub fn merge_joint_files(inputs: &[PathBuf], spec: Option<&JointSpec>) -> Result
             missing[0]
         )));
     }
-    Ok(JointLibrary { entries, ..lib })
+    // shards of an older format carry no robot: the spec's file is the robot they were baked for
+    let robot = lib.robot.or_else(|| Some(spec.robot_file.clone()));
+    Ok(JointLibrary {
+        entries,
+        robot,
+        ..lib
+    })
 }

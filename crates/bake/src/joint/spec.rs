@@ -178,6 +178,8 @@ pub struct JointSpec {
     pub robot_path: PathBuf,
     /// The robot.
     pub chain: Chain,
+    /// The robot file's texts (overlay and URDF), which the library carries.
+    pub robot_file: library::RobotFile,
     /// [`Chain::fingerprint`].
     pub fingerprint: [u8; 32],
     /// Solver settings.
@@ -488,7 +490,8 @@ impl JointSpec {
         };
         let raw: RawSpec = toml::from_str(text).map_err(|e| ctx.parse_error(&e))?;
         let robot_path = path.parent().unwrap_or(Path::new("")).join(raw.robot.get_ref());
-        let chain = Chain::from_file(&robot_path)
+        // read once: the model and the texts the library carries come from the same bytes
+        let (robot_file, chain) = library::RobotFile::read_chain(&robot_path)
             .map_err(|e| ctx.err(&raw.robot.span(), "robot", e.to_string().replace('\n', " ")))?;
         let fingerprint = chain.fingerprint();
         let solver = solver_config(&ctx, &raw.solver.max_iter)?;
@@ -786,6 +789,7 @@ impl JointSpec {
             path: path.to_path_buf(),
             robot_path,
             chain,
+            robot_file,
             fingerprint,
             solver,
             entries,

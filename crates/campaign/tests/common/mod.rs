@@ -31,5 +31,6 @@ pub fn paper_library(arm: &Planar3) -> Result<Library, String> {
         robot_fingerprint: arm.fingerprint(),
         entries: vec![entry],
         constants: None,
+        robot: None,
     })
 }

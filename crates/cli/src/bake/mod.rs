@@ -15,3 +15,4 @@ pub mod merge;
 pub mod plot;
 pub mod plot_joint;
 pub mod run;
+pub mod upgrade;

@@ -7,7 +7,7 @@
 //! peak's share of tau_max in the caption.
 
 use crate::common::{
-    CliError, EXIT_OK, entry_index, fmt_num, load_robot, print_out, refuse_same_file, shown, write_atomic,
+    CliError, EXIT_OK, entry_index, fmt_num, print_out, refuse_same_file, shown, write_atomic,
 };
 use clap::Args;
 use library::{Entry, EntryStatus};
@@ -31,9 +31,10 @@ pub struct PlotArgs {
     #[arg(short = 'o', long = "out", value_name = "FILE.svg")]
     pub out: PathBuf,
     /// Robot description file the library was baked for (a chain's overlay, e.g.
-    /// robots/panda.toml, for a joint-space library).
-    #[arg(long, default_value = "configs/planar3.toml", value_name = "FILE")]
-    pub robot: PathBuf,
+    /// robots/panda.toml, for a joint-space library) [default: the robot the library carries;
+    /// for a library of an older format, configs/planar3.toml]. Given, it must be that robot.
+    #[arg(long, value_name = "FILE")]
+    pub robot: Option<PathBuf>,
     /// Instants at which the arm is drawn, spread evenly over [0, tf] (ends included).
     #[arg(long, default_value_t = 6, value_name = "N", value_parser = clap::value_parser!(u32).range(2..=50))]
     pub snapshots: u32,
@@ -76,15 +77,21 @@ pub fn run(args: &PlotArgs) -> Result<i32, CliError> {
             args.out.display()
         )));
     }
-    let inputs = [("LIB", args.library.as_path()), ("--robot", args.robot.as_path())];
+    let mut inputs = vec![("LIB", args.library.as_path())];
+    if let Some(r) = &args.robot {
+        inputs.push(("--robot", r.as_path()));
+    }
     super::guard::input_files(&inputs)?;
     refuse_same_file(&[("-o", &args.out)], &inputs)?;
     if library::format::joint::is_joint_library_file(&args.library) {
         return super::plot_joint::run(args);
     }
-    let arm = load_robot(&args.robot)?;
-    let lib = library::read_for_robot(&args.library, &arm.fingerprint(), &arm.name)
+    let file = library::LibraryFile::open(&args.library).map_err(|e| CliError::input(e.to_string()))?;
+    let (arm, _) = file
+        .robot_of()
+        .planar3(args.robot.as_deref(), Path::new(query::DEFAULT_ROBOT))
         .map_err(|e| CliError::input(e.to_string()))?;
+    let lib = file.into_library().map_err(|e| CliError::input(e.to_string()))?;
     let path = args.library.display().to_string();
     let names: Vec<&str> = lib.entries.iter().map(|e| e.name.as_str()).collect();
     let i = entry_index(&names, &args.entry, &path)?;

@@ -9,7 +9,6 @@ use super::plot::PlotArgs;
 use crate::common::{CliError, EXIT_OK, entry_index, fmt_num, print_out, shown, write_atomic};
 use crate::plot_panel::panel;
 use library::EntryStatus;
-use library::format::joint as jformat;
 use plotters::prelude::*;
 
 const CURVE: RGBColor = RGBColor(30, 90, 200);
@@ -25,25 +24,8 @@ const ROW_H: u32 = 210;
 
 /// Runs `ocp-bake plot` on a joint-space library (the caller checked the magic bytes).
 pub fn run(args: &PlotArgs) -> Result<i32, CliError> {
-    let robot_shown = shown(&args.robot.display().to_string());
-    if !robot::chain::is_chain_file(&args.robot) {
-        return Err(CliError::input(format!(
-            "--robot {robot_shown}: a joint-space library needs the chain's robot file (e.g. --robot robots/panda.toml), the one it was baked for"
-        )));
-    }
-    let chain = robot::Chain::from_file(&args.robot).map_err(|e| {
-        CliError::input(format!(
-            "--robot {robot_shown}: {}",
-            e.to_string().replace('\n', " ")
-        ))
-    })?;
-    let lib =
-        jformat::read_for_robot(&args.library, &chain.fingerprint(), &chain.model.name).map_err(|e| {
-            CliError::input(format!(
-                "{}; pass the robot file it was baked for",
-                e.to_string().replace('\n', " ")
-            ))
-        })?;
+    let (lib, chain, _) = library::robot_file::open_joint(&args.library, args.robot.as_deref())
+        .map_err(|e| CliError::input(e.to_string().replace('\n', " ")))?;
     let path = shown(&args.library.display().to_string());
     let names: Vec<&str> = lib.entries.iter().map(|e| e.name.as_str()).collect();
     let i = entry_index(&names, &args.entry, &path)?;

@@ -29,6 +29,7 @@ Examples:
   ocp-bake check trajectories/planar3.lib --config configs/library.toml --sample 4
   ocp-bake plot trajectories/paper.lib --entry paper -o paper.svg
   ocp-bake export trajectories/panda.lib --entry 0 --format csv -o reach.csv
+  ocp-bake upgrade old.lib --robot configs/planar3.toml -o new.lib
 
 Exit codes:
   0  success
@@ -61,6 +62,8 @@ enum Command {
     Plot(bake::plot::PlotArgs),
     /// Write entries (problem, status, nodes: times, states, torques) as JSON or CSV for other tools.
     Export(bake::export::ExportArgs),
+    /// Rewrite a library in the current format with the robot file it was baked for attached (no re-solve).
+    Upgrade(bake::upgrade::UpgradeArgs),
 }
 
 fn main() {
@@ -81,6 +84,7 @@ fn main() {
         Some(Command::Check(a)) => bake::check::run(a),
         Some(Command::Plot(a)) => bake::plot::run(a),
         Some(Command::Export(a)) => bake::export::run(a),
+        Some(Command::Upgrade(a)) => bake::upgrade::run(a),
         None => bake::run::run(&cli.bake),
     };
     exit_with("ocp-bake", result)

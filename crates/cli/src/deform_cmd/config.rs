@@ -37,6 +37,8 @@ pub enum EmitFormat {
     Csv,
     /// One JSON document.
     Json,
+    /// ROS `trajectory_msgs/JointTrajectory` as YAML.
+    Yaml,
 }
 
 /// The --emit request.
@@ -55,8 +57,8 @@ pub struct EmitConfig {
 /// Everything a run needs, typed and validated.
 #[derive(Debug, Clone)]
 pub struct DeformConfig {
-    /// Robot file.
-    pub robot: PathBuf,
+    /// Robot file, if given (else the library's own).
+    pub robot: Option<PathBuf>,
     /// Library file.
     pub library: PathBuf,
     /// New end state.
@@ -209,9 +211,10 @@ impl DeformConfig {
                 let format = match extension(path).as_deref() {
                     Some("csv") => EmitFormat::Csv,
                     Some("json") => EmitFormat::Json,
+                    Some("yaml" | "yml") => EmitFormat::Yaml,
                     _ => {
                         return Err(CliError::input(format!(
-                            "--emit {}: the format comes from the extension; name the file *.csv or *.json",
+                            "--emit {}: the format comes from the extension; name the file *.csv, *.json or *.yaml (ROS trajectory_msgs/JointTrajectory)",
                             path.display()
                         )));
                     }
@@ -253,7 +256,11 @@ impl DeformConfig {
             // the size limit of --emit, before any work (retiming can only lengthen t_h: checked again)
             super::emit::SampleTimes::new(t_h, e.rate)?;
         }
-        refuse_same_file(&outputs, &[("--library", &a.library), ("--robot", &a.robot)])?;
+        let mut inputs: Vec<(&str, &Path)> = vec![("--library", &a.library)];
+        if let Some(r) = &a.robot {
+            inputs.push(("--robot", r));
+        }
+        refuse_same_file(&outputs, &inputs)?;
         let settings = Settings::default()
             .segments(segments)
             .gains(Gains { kp, kv })

@@ -54,10 +54,10 @@ pub struct JointDeformArgs {
     /// Joint-space trajectory library baked by `ocp-bake` for the robot.
     #[arg(long, value_name = "LIB")]
     pub library: PathBuf,
-    /// The chain's robot file (TOML overlay naming a URDF, e.g. robots/panda.toml); required
-    /// with a joint library, and must be the robot the library was baked for.
+    /// The chain's robot file (TOML overlay naming a URDF, e.g. robots/panda.toml) [default:
+    /// the robot the library carries]; given, it must be that robot.
     #[arg(long, value_name = "FILE")]
-    pub robot: PathBuf,
+    pub robot: Option<PathBuf>,
     /// New end state q1,...,qn,qdot1,...,qdotn (rad, rad/s) [default: the entry's end].
     #[arg(long, value_name = "Q..,QDOT..", allow_hyphen_values = true)]
     pub goal_q: Option<String>,
@@ -114,7 +114,7 @@ pub struct JointDeformArgs {
     /// feed-forward torque per joint, with the guarantee's conditions (robot and library
     /// fingerprints, entry, gains, d_bar, K, verdict, margins) in the file. Only when the
     /// verdict is feasible unless --force; written through a temporary file and a rename.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, short = 'o', visible_alias = "out", value_name = "FILE")]
     pub emit: Option<PathBuf>,
     /// Sample rate of --emit (Hz, > 0): rows at t = k / HZ up to t_h, plus t_h itself.
     #[arg(
@@ -505,26 +505,9 @@ fn pose_goal(
 
 /// Runs `deform` on a joint-space library and returns its exit code.
 pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
-    let robot_shown = shown(&args.robot.display().to_string());
-    if !robot::chain::is_chain_file(&args.robot) {
-        return Err(CliError::input(format!(
-            "--robot {robot_shown}: a joint-space library needs the chain's robot file (a TOML overlay naming a URDF, e.g. robots/panda.toml), not a planar3 file"
-        )));
-    }
-    let chain = robot::Chain::from_file(&args.robot).map_err(|e| {
-        CliError::input(format!(
-            "--robot {robot_shown}: {}",
-            e.to_string().replace('\n', " ")
-        ))
-    })?;
-    let lib = library::format::joint::read_for_robot(&args.library, &chain.fingerprint(), &chain.model.name)
-        .map_err(|e| {
-            CliError::input(format!(
-                "--library {}: {}; pass the robot file it was baked for",
-                shown(&args.library.display().to_string()),
-                e.to_string().replace('\n', " ")
-            ))
-        })?;
+    let (lib, chain, robot_source) = library::robot_file::open_joint(&args.library, args.robot.as_deref())
+        .map_err(|e| CliError::input(e.to_string().replace('\n', " ")))?;
+    let robot_path = args.robot.clone().unwrap_or_default();
     let max_time = super::config::parse_max_time(&args.max_time)?;
     let emit = match &args.emit {
         Some(path) => {
@@ -542,7 +525,7 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
             }
             crate::common::refuse_same_file(
                 &outputs,
-                &[("--library", &args.library), ("--robot", &args.robot)],
+                &[("--library", &args.library), ("--robot", &robot_path)],
             )?;
             Some((path, format, rate))
         }
@@ -557,7 +540,7 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
         }
         crate::common::refuse_same_file(
             &[("--plot", plot)],
-            &[("--library", &args.library), ("--robot", &args.robot)],
+            &[("--library", &args.library), ("--robot", &robot_path)],
         )?;
     }
     let n = chain.dof();
@@ -714,7 +697,7 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
             schema_version: 1,
             mode: "joint",
             robot: chain.model.name.clone(),
-            robot_file: args.robot.display().to_string(),
+            robot_file: robot_source.clone(),
             library: args.library.display().to_string(),
             selection: &sel,
             goal: &goal,

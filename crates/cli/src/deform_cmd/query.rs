@@ -11,9 +11,13 @@ pub use query::{
     load_library, pose_message,
 };
 use robot::Planar3;
+use std::path::Path;
 
 /// A checked query: what the outputs, the simulation, the plot and --emit work on.
 pub struct Query<'s> {
+    /// Where the robot came from, as the header names it (the --robot file, or the
+    /// library's own).
+    pub robot_source: String,
     /// The robot, the open library and its constants.
     pub session: &'s Session,
     /// The session's answer: the motion as finally checked (after a rescue, the accepted
@@ -25,9 +29,9 @@ pub struct Query<'s> {
 
 /// The session of `cfg`: the robot, the boundary poses checked against it (a goal the arm
 /// cannot reach is the user's to fix, whatever the library), the library opened for it.
-pub fn open_session(cfg: &DeformConfig) -> Result<Session, CliError> {
+pub fn open_session(cfg: &DeformConfig) -> Result<(Session, String), CliError> {
     Ok(query::open_session(
-        &cfg.robot,
+        cfg.robot.as_deref(),
         &cfg.library,
         &cfg.goal,
         cfg.start.as_ref(),
@@ -49,15 +53,20 @@ fn select(cfg: &DeformConfig, lib: &LibraryFile) -> Result<Option<usize>, CliErr
 
 /// Runs the query of `cfg` on `session` up to the report and the fallbacks (no simulation,
 /// plot or file output).
-pub fn run_query<'s>(cfg: &DeformConfig, session: &'s Session) -> Result<Query<'s>, CliError> {
+pub fn run_query<'s>(
+    cfg: &DeformConfig,
+    session: &'s Session,
+    robot_source: &str,
+) -> Result<Query<'s>, CliError> {
     let request = deform::Request {
         goal: cfg.goal(),
         entry: select(cfg, session.library())?,
         settings: cfg.settings.clone(),
         fallbacks: cfg.fallbacks.clone(),
     };
-    let (answer, header) = query::answer(session, &request, &cfg.robot, &cfg.library)?;
+    let (answer, header) = query::answer(session, &request, Path::new(robot_source), &cfg.library)?;
     Ok(Query {
+        robot_source: robot_source.to_string(),
         session,
         answer,
         header,

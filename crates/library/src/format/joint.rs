@@ -2,6 +2,11 @@
 //! body's length (u64 LE) and BLAKE3 checksum (32 bytes), then the body, the bincode of the
 //! [`JointLibrary`](crate::JointLibrary). A joint-space library is small (tens of entries of 41 nodes x n joints),
 //! so it is read whole; a damaged byte anywhere fails the checksum.
+//!
+//! Version 2 adds, at the end of the body, the robot file the library was baked from (the
+//! chain's overlay and URDF, [`RobotFile`](crate::RobotFile)), so that the library alone
+//! rebuilds its chain. Version 1, the same body without it, is still read (no robot: `deform`
+//! then needs --robot, and `ocp-bake upgrade` attaches one).
 
 use super::{LibraryError, MAX_PAYLOAD, decode_section, encode, write_atomic};
 use crate::joint::JointLibrary;
@@ -9,8 +14,19 @@ use std::path::Path;
 
 /// The first bytes of a joint-space library file.
 pub const MAGIC_JOINT: [u8; 8] = *b"LTEJNT\r\n";
-/// The joint-space format version this build writes and reads.
-pub const JOINT_FORMAT_VERSION: u32 = 1;
+/// The joint-space format version this build writes.
+pub const JOINT_FORMAT_VERSION: u32 = 2;
+/// The oldest joint-space format version this build reads (version 1: without the robot).
+pub const JOINT_OLDEST_READ_VERSION: u32 = 1;
+
+/// A version-1 body: [`JointLibrary`] without the robot.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct JointLibraryV1 {
+    robot_name: String,
+    robot_fingerprint: [u8; 32],
+    joint_names: Vec<String>,
+    entries: Vec<crate::JointEntry>,
+}
 const HEADER: usize = 8 + 4 + 8 + 32;
 
 /// Is `bytes` the start of a joint-space library (rather than a task-space one)?
@@ -32,13 +48,31 @@ pub fn is_joint_library_file(path: &Path) -> bool {
 
 /// The file's bytes.
 pub fn to_bytes(lib: &JointLibrary) -> Vec<u8> {
-    let body = encode(lib);
+    frame(JOINT_FORMAT_VERSION, &encode(lib))
+}
+
+/// The file's bytes in format version 1 (without the robot): for tests that an older library
+/// still loads.
+pub fn to_bytes_v1(lib: &JointLibrary) -> Vec<u8> {
+    frame(
+        1,
+        &encode(&JointLibraryV1 {
+            robot_name: lib.robot_name.clone(),
+            robot_fingerprint: lib.robot_fingerprint,
+            joint_names: lib.joint_names.clone(),
+            entries: lib.entries.clone(),
+        }),
+    )
+}
+
+/// The header (magic, `version`, body length and checksum) and `body`.
+fn frame(version: u32, body: &[u8]) -> Vec<u8> {
     let mut out = Vec::with_capacity(HEADER + body.len());
     out.extend_from_slice(&MAGIC_JOINT);
-    out.extend_from_slice(&JOINT_FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&version.to_le_bytes());
     out.extend_from_slice(&(body.len() as u64).to_le_bytes());
-    out.extend_from_slice(blake3::hash(&body).as_bytes());
-    out.extend_from_slice(&body);
+    out.extend_from_slice(blake3::hash(body).as_bytes());
+    out.extend_from_slice(body);
     out
 }
 
@@ -77,7 +111,7 @@ pub fn from_bytes(bytes: &[u8], path: &str) -> Result<JointLibrary, LibraryError
             supported: JOINT_FORMAT_VERSION,
         });
     }
-    if version < JOINT_FORMAT_VERSION {
+    if version < JOINT_OLDEST_READ_VERSION {
         return Err(LibraryError::OldVersion {
             path: p(),
             found: version,
@@ -103,10 +137,22 @@ pub fn from_bytes(bytes: &[u8], path: &str) -> Result<JointLibrary, LibraryError
     if blake3::hash(body).as_bytes() != &bytes[20..52] {
         return Err(LibraryError::Checksum { path: p() });
     }
-    let lib: JointLibrary = decode_section(body).map_err(|e| LibraryError::Decode {
+    let decode_err = |e: bincode::error::DecodeError| LibraryError::Decode {
         path: p(),
         message: e.to_string(),
-    })?;
+    };
+    let lib: JointLibrary = if version == 1 {
+        let v1: JointLibraryV1 = decode_section(body).map_err(decode_err)?;
+        JointLibrary {
+            robot_name: v1.robot_name,
+            robot_fingerprint: v1.robot_fingerprint,
+            joint_names: v1.joint_names,
+            entries: v1.entries,
+            robot: None,
+        }
+    } else {
+        decode_section(body).map_err(decode_err)?
+    };
     if let Some((i, e)) = lib.entries.iter().enumerate().find(|(_, e)| {
         e.trajectory
             .as_ref()
@@ -248,6 +294,7 @@ mod tests {
                 },
                 trajectory: Some(traj),
             }],
+            robot: None,
         }
     }
 
@@ -271,6 +318,30 @@ mod tests {
             from_bytes(&longer, "x"),
             Err(LibraryError::Trailing { .. })
         ));
+    }
+
+    /// A version-1 file (before libraries carried their robot) still loads, without a robot;
+    /// written again it is the current version, with the robot it was given.
+    #[test]
+    fn a_version_1_file_loads_without_the_robot() {
+        let lib = library();
+        let v1 = to_bytes_v1(&lib);
+        assert_eq!(u32::from_le_bytes(v1[8..12].try_into().unwrap()), 1);
+        assert_eq!(from_bytes(&v1, "old.lib").unwrap(), lib);
+        assert_eq!(lib.robot_of("old.lib").version, 1);
+        let mut with = lib.clone();
+        with.robot = Some(crate::RobotFile::Chain {
+            file: "robots/two.toml".into(),
+            overlay: "name = \"two\"".into(),
+            urdf_file: "two.urdf".into(),
+            urdf: "<robot name=\"two\"/>".into(),
+        });
+        let now = to_bytes(&with);
+        assert_eq!(
+            u32::from_le_bytes(now[8..12].try_into().unwrap()),
+            JOINT_FORMAT_VERSION
+        );
+        assert_eq!(from_bytes(&now, "new.lib").unwrap(), with);
     }
 
     #[test]

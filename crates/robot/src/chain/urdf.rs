@@ -202,17 +202,39 @@ impl Chain {
             path: origin.clone(),
             source,
         })?;
-        let overlay: Overlay = toml::from_str(&text).map_err(|e| ChainError::Toml {
-            path: origin.clone(),
-            message: crate::config::one_line(&e, &text),
-        })?;
-        let urdf_path = path.parent().unwrap_or(Path::new(".")).join(&overlay.urdf);
-        let upath = urdf_path.display().to_string();
+        let urdf_path = path
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join(Self::urdf_of(&text, &origin)?);
         let xml = crate::config::read_text(&urdf_path).map_err(|source| ChainError::Io {
-            path: upath.clone(),
+            path: urdf_path.display().to_string(),
             source,
         })?;
-        let robot = urdf_rs::read_from_string(&xml).map_err(|e| ChainError::Urdf {
+        Self::from_texts(&text, &origin, &xml, &urdf_path)
+    }
+
+    /// The URDF path an overlay's text names (relative to the overlay's folder); `origin`
+    /// names the overlay in errors.
+    pub fn urdf_of(overlay: &str, origin: &str) -> Result<PathBuf, ChainError> {
+        let overlay: Overlay = toml::from_str(overlay).map_err(|e| ChainError::Toml {
+            path: origin.to_string(),
+            message: crate::config::one_line(&e, overlay),
+        })?;
+        Ok(overlay.urdf)
+    }
+
+    /// Builds the chain from the overlay's text and the URDF's text (what [`Chain::from_file`]
+    /// reads; a library carries both, so that it rebuilds its robot anywhere). `origin` names
+    /// the overlay in errors, `urdf_path` is the URDF's path as the chain records it.
+    pub fn from_texts(text: &str, origin: &str, xml: &str, urdf_path: &Path) -> Result<Self, ChainError> {
+        let origin = origin.to_string();
+        let overlay: Overlay = toml::from_str(text).map_err(|e| ChainError::Toml {
+            path: origin.clone(),
+            message: crate::config::one_line(&e, text),
+        })?;
+        let urdf_path = urdf_path.to_path_buf();
+        let upath = urdf_path.display().to_string();
+        let robot = urdf_rs::read_from_string(xml).map_err(|e| ChainError::Urdf {
             path: upath.clone(),
             message: one_line(&e.to_string()),
         })?;
