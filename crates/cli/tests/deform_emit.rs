@@ -12,7 +12,8 @@ fn arm() -> robot::Planar3 {
 /// Parses a CSV file into its header and rows of numbers.
 fn read_csv(path: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
+    // the metadata comment lines first (issue 14 item 4)
+    let mut lines = text.lines().skip_while(|l| l.starts_with('#'));
     let header = lines.next().unwrap().split(',').map(str::to_string).collect();
     let rows = lines
         .map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect())

@@ -67,13 +67,15 @@ fn starts_words(o: &Optimality) -> String {
     )
 }
 
-fn entry_json(e: &Entry) -> serde_json::Value {
+/// Entry `index` (0-based, as `--entry INDEX` takes it) as JSON.
+fn entry_json(index: usize, e: &Entry) -> serde_json::Value {
     let (status, reason) = match &e.status {
         EntryStatus::Solved => ("solved", None),
         EntryStatus::Failed { reason } => ("failed", Some(reason.clone())),
     };
     let p = &e.problem;
     json!({
+        "index": index,
         "name": e.name,
         "problem": {
             "start": p.start, "end": p.end, "tf": p.tf, "cost": p.cost.name(),
@@ -92,6 +94,26 @@ fn entry_json(e: &Entry) -> serde_json::Value {
         "interval_summaries": e.intervals.len(),
         "optimality": optimality_json(&e.optimality),
     })
+}
+
+/// The line above an entry table: what its first column is.
+pub const INDEX_NOTE: &str =
+    "# is the entry's index, 0-based: what `--entry INDEX` of deform, plot and export takes";
+
+/// Width of the index column for `n` entries (at least the header's `#`).
+pub fn index_width(n: usize) -> usize {
+    n.saturating_sub(1).to_string().len()
+}
+
+/// Whether the library carries its robot, in words for the listing.
+pub fn carried_words(robot: Option<&library::RobotFile>) -> String {
+    match robot {
+        Some(r) => format!("robot file carried (baked from {})", shown(r.file())),
+        None => {
+            "robot file not carried (an older format: pass --robot, or attach it with `ocp-bake upgrade`)"
+                .into()
+        }
+    }
 }
 
 /// Runs `ocp-bake info`.
@@ -142,6 +164,7 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
             "format_version": version,
             "robot": lib.robot_name,
             "robot_fingerprint": hex(&lib.robot_fingerprint),
+            "robot_file": lib.robot.as_ref().map(|r| r.file()),
             "solved": solved,
             "failed": lib.entries.len() - solved,
             "second_order": {
@@ -157,7 +180,8 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
                 "warm_start_solves": warm_n,
                 "mean_sqp_iterations_warm_start": mean(warm_iters, warm_n),
             },
-            "entries": lib.entries.iter().map(entry_json).collect::<Vec<_>>(),
+            "entry_index_base": 0,
+            "entries": lib.entries.iter().enumerate().map(|(i, e)| entry_json(i, e)).collect::<Vec<_>>(),
         });
         let mut text = serde_json::to_string_pretty(&doc).map_err(|e| CliError::internal(e.to_string()))?;
         text.push('\n');
@@ -173,9 +197,10 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
     );
     outln!(
         o,
-        "robot {} (fingerprint {})",
+        "robot {} (fingerprint {}), {}",
         shown(&lib.robot_name),
-        hex(&lib.robot_fingerprint[..8])
+        hex(&lib.robot_fingerprint[..8]),
+        carried_words(lib.robot.as_ref())
     );
     outln!(
         o,
@@ -204,9 +229,12 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
         .max()
         .unwrap_or(4)
         .max(5);
+    let iw = index_width(lib.entries.len());
+    outln!(o, "{}", INDEX_NOTE);
     outln!(
         o,
-        "{:<w$}  {:>5} {:>4} {:<20} {:<34} {:<7} {:>13} {:>10} {:>10}  {:<13} start (solved/tried) iters spec/warm",
+        "{:>iw$}  {:<w$}  {:>5} {:>4} {:<20} {:<34} {:<7} {:>13} {:>10} {:>10}  {:<13} start (solved/tried) iters spec/warm",
+        "#",
         "entry",
         "tf",
         "N",
@@ -218,7 +246,7 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
         "KKT rel",
         "2nd order",
     );
-    for e in &lib.entries {
+    for (i, e) in lib.entries.iter().enumerate() {
         let p = &e.problem;
         let end = p
             .end
@@ -233,7 +261,7 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
         };
         outln!(
             o,
-            "{:<w$}  {:>5} {:>4} {:<20} {:<34} {st:<7} {:>13} {:>10} {:>10}  {:<13} {}",
+            "{i:>iw$}  {:<w$}  {:>5} {:>4} {:<20} {:<34} {st:<7} {:>13} {:>10} {:>10}  {:<13} {}",
             shown(&e.name),
             p.tf,
             p.intervals,
@@ -246,7 +274,7 @@ pub fn run(args: &InfoArgs) -> Result<i32, CliError> {
             starts_words(&e.optimality),
         );
         if let EntryStatus::Failed { reason } = &e.status {
-            outln!(o, "{:<w$}  reason: {}", "", shown(reason));
+            outln!(o, "{:>iw$}  {:<w$}  reason: {}", "", "", shown(reason));
         }
     }
     print_out(&out, "the library's listing")?;

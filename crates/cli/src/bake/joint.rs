@@ -134,13 +134,15 @@ pub fn check(args: &CheckArgs, mut spec: JointSpec) -> Result<i32, CliError> {
     super::check::report(&lib_name, &checks, lib.entries.len())
 }
 
-fn entry_json(e: &JointEntry) -> serde_json::Value {
+/// Entry `index` (0-based, as `--entry INDEX` takes it) as JSON.
+fn entry_json(index: usize, e: &JointEntry) -> serde_json::Value {
     let (status, reason) = match &e.status {
         EntryStatus::Solved => ("solved", None),
         EntryStatus::Failed { reason } => ("failed", Some(reason.clone())),
     };
     let p = &e.problem;
     json!({
+        "index": index,
         "name": e.name,
         "problem": {
             "start": { "q": p.start.q, "qd": p.start.qd },
@@ -172,13 +174,15 @@ pub fn info(args: &InfoArgs) -> Result<i32, CliError> {
         let doc = json!({
             "file": args.library.display().to_string(),
             "kind": "joint",
-            "format_version": jformat::JOINT_FORMAT_VERSION,
+            "format_version": lib.robot_of("").version,
             "robot": lib.robot_name,
             "robot_fingerprint": hex(&lib.robot_fingerprint),
+            "robot_file": lib.robot.as_ref().map(|r| r.file()),
             "joints": lib.joint_names,
             "solved": solved,
             "failed": lib.entries.len() - solved,
-            "entries": lib.entries.iter().map(entry_json).collect::<Vec<_>>(),
+            "entry_index_base": 0,
+            "entries": lib.entries.iter().enumerate().map(|(i, e)| entry_json(i, e)).collect::<Vec<_>>(),
         });
         let mut text = serde_json::to_string_pretty(&doc).map_err(|e| CliError::internal(e.to_string()))?;
         text.push('\n');
@@ -191,7 +195,7 @@ pub fn info(args: &InfoArgs) -> Result<i32, CliError> {
         o,
         "joint-space library {} (format version {})",
         shown(&args.library.display().to_string()),
-        jformat::JOINT_FORMAT_VERSION
+        lib.robot_of("").version
     );
     let joints: Vec<String> = lib.joint_names.iter().map(|n| shown(n)).collect();
     outln!(
@@ -202,6 +206,7 @@ pub fn info(args: &InfoArgs) -> Result<i32, CliError> {
         lib.dof(),
         joints.join(", ")
     );
+    outln!(o, "{}", super::info::carried_words(lib.robot.as_ref()));
     outln!(
         o,
         "{} entries: {solved} solved, {} failed",
@@ -215,9 +220,12 @@ pub fn info(args: &InfoArgs) -> Result<i32, CliError> {
         .max()
         .unwrap_or(4)
         .max(5);
+    let iw = super::info::index_width(lib.entries.len());
+    outln!(o, "{}", super::info::INDEX_NOTE);
     outln!(
         o,
-        "{:<w$}  {:>5} {:>4} {:<20} {:<7} {:>5} {:>6} {:>13} {:>10} {:>10}",
+        "{:>iw$}  {:<w$}  {:>5} {:>4} {:<20} {:<7} {:>5} {:>6} {:>13} {:>10} {:>10}",
+        "#",
         "entry",
         "tf",
         "N",
@@ -229,7 +237,7 @@ pub fn info(args: &InfoArgs) -> Result<i32, CliError> {
         "max defect",
         "KKT rel"
     );
-    for e in &lib.entries {
+    for (i, e) in lib.entries.iter().enumerate() {
         let p = &e.problem;
         let st = if e.status == EntryStatus::Solved {
             "solved"
@@ -238,7 +246,7 @@ pub fn info(args: &InfoArgs) -> Result<i32, CliError> {
         };
         outln!(
             o,
-            "{:<w$}  {:>5} {:>4} {:<20} {st:<7} {:>5} {:>6} {:>13} {:>10} {:>10}",
+            "{i:>iw$}  {:<w$}  {:>5} {:>4} {:<20} {st:<7} {:>5} {:>6} {:>13} {:>10} {:>10}",
             shown(&e.name),
             p.tf,
             p.intervals,
@@ -250,7 +258,7 @@ pub fn info(args: &InfoArgs) -> Result<i32, CliError> {
             format!("{:.2e}", e.solve.kkt_residual),
         );
         if let EntryStatus::Failed { reason } = &e.status {
-            outln!(o, "{:<w$}  reason: {}", "", shown(reason));
+            outln!(o, "{:>iw$}  {:<w$}  reason: {}", "", "", shown(reason));
         }
     }
     print_out(&out, "the library's listing")?;

@@ -15,8 +15,8 @@ pub struct MergeArgs {
     /// Libraries to join (shards of one spec), in shard order unless --config is given.
     #[arg(required = true, value_name = "LIB")]
     pub inputs: Vec<PathBuf>,
-    /// Library file to write.
-    #[arg(short, long, value_name = "LIB")]
+    /// Library file to write (atomically: temporary file, then rename).
+    #[arg(short = 'o', long = "out", value_name = "LIB")]
     pub out: PathBuf,
     /// The spec the shards were baked from. With it, the entries are put back in spec order
     /// whatever the order of the inputs, every entry must match the spec's problem under its

@@ -35,7 +35,7 @@ pub struct BakeArgs {
     /// Library file to write (atomically: temporary file, then rename), only once every entry
     /// is done. Its folder must exist, be writable and have room for it and its checkpoint;
     /// this is checked before anything is solved.
-    #[arg(long, value_name = "LIB", required = true)]
+    #[arg(short = 'o', long, value_name = "LIB", required = true)]
     pub out: Option<PathBuf>,
     /// Entries solved in parallel [default: the number of available cores]. The library is
     /// byte-identical whatever this is.

@@ -54,9 +54,12 @@ pub struct DeformArgs {
     /// Trajectory library baked by `ocp-bake` for the same robot.
     #[arg(long, value_name = "LIB", default_value = "trajectories/planar3.lib")]
     pub library: PathBuf,
-    /// Robot description file (docs/method.md §1 as TOML); must be the robot the library was baked for.
-    #[arg(long, value_name = "FILE", default_value = "configs/planar3.toml")]
-    pub robot: PathBuf,
+    /// Robot description file (docs/method.md §1 as TOML) [default: the robot the library
+    /// carries]. Given, it must be that robot (a mismatch names the parameter that differs);
+    /// a library of format version 3 or older carries none and needs it [default there:
+    /// configs/planar3.toml].
+    #[arg(long, value_name = "FILE")]
+    pub robot: Option<PathBuf>,
     /// New end state x,y,phi,vx,vy,omega (m, m, rad, m/s, m/s, rad/s).
     #[arg(long, value_name = "X,Y,PHI,VX,VY,OMEGA", allow_hyphen_values = true)]
     pub goal: String,
@@ -126,10 +129,13 @@ pub struct DeformArgs {
     #[arg(long)]
     pub json: bool,
     /// Write the deformed motion as a joint trajectory a controller can play: t, q, qdot,
-    /// qddot and the feed-forward torque (inverse dynamics), as CSV (.csv) or JSON (.json) by
-    /// the extension; only when the verdict is feasible unless --force. Written through a
-    /// temporary file and a rename.
-    #[arg(long, value_name = "FILE")]
+    /// qddot and the feed-forward torque (inverse dynamics), as CSV (.csv), JSON (.json) or ROS
+    /// trajectory_msgs/JointTrajectory YAML (.yaml) by the extension, with the guarantee's
+    /// conditions in the file (robot and library fingerprints, entry, gains as accepted after a
+    /// fallback, d_bar, K, split settings, verdict, margins; the motion ends at the goal's
+    /// velocity); only when the verdict is feasible unless --force. Written through a
+    /// temporary file and a rename. `-o`/`--out` is the same flag, as in ocp-bake.
+    #[arg(long, short = 'o', visible_alias = "out", value_name = "FILE")]
     pub emit: Option<PathBuf>,
     /// Sample rate of --emit (Hz, > 0): rows at t = k / HZ for k = 0, 1, ... up to t_h, plus a
     /// last row at t_h when t_h is not a multiple of 1/HZ.

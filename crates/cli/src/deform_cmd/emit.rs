@@ -1,11 +1,17 @@
 //! `--emit`: the deformed motion as a joint trajectory a controller can play, sampled at a
-//! fixed rate, with the feed-forward torque from inverse dynamics.
+//! fixed rate, with the feed-forward torque from inverse dynamics, and the conditions of its
+//! guarantee in the file ([`meta`]): CSV with `#` comment lines before the header, JSON with
+//! the fields before the samples, or ROS `trajectory_msgs/JointTrajectory` YAML, written by the
+//! joint mode's pieces ([`super::emit_joint`]) so that both modes say the same.
 
 use super::config::{EmitConfig, EmitFormat};
-use crate::common::{CliError, write_atomic_with};
+use super::emit_joint::{EMIT_SCHEMA_VERSION, csv_comments, notes, yaml_head, yaml_point};
+use super::query::Query;
+use crate::common::{CliError, hex, shown, write_atomic_with};
 use deform::JointSampler;
 use robot::Planar3;
 use serde::Serialize;
+use serde_json::json;
 use std::io::Write;
 
 /// One sample of the emitted trajectory.
@@ -70,6 +76,70 @@ pub fn sample(arm: &Planar3, sampler: &JointSampler<'_>, t: f64) -> Result<Sampl
     }
 }
 
+/// planar3's joints, base first, as the CSV's columns and the YAML's `joint_names` name them.
+pub const JOINT_NAMES: [&str; 3] = ["q1", "q2", "q3"];
+
+/// The conditions of the guarantee an emitted file states (the same fields as the joint mode's,
+/// [`super::emit_joint`]): schema version, robot and library fingerprints, entry, joint names,
+/// the gains as checked (after a fallback that changed them, those, with `gains_changed`),
+/// d_bar, K, the split settings, the verdict, the per-joint margins of the deciding bound,
+/// and the notes (the motion ends at the goal's velocity).
+pub fn meta(
+    q: &Query<'_>,
+    requested: &deform::Gains,
+    rate: f64,
+    forced: bool,
+) -> Result<serde_json::Value, CliError> {
+    let h = &q.header;
+    let r = q.report();
+    let lib = &h.library.file;
+    let bytes = std::fs::read(lib).map_err(|e| {
+        CliError::input(format!(
+            "--library {}: cannot read it again to fingerprint it ({e})",
+            shown(lib)
+        ))
+    })?;
+    let arm = q.arm();
+    let deciding = r.deciding();
+    let margin: Vec<f64> = (0..3)
+        .map(|j| (arm.tau_max[j] - deciding.max_bound[j]) / arm.tau_max[j])
+        .collect();
+    let gains = h.query.gains;
+    Ok(json!({
+        "schema_version": EMIT_SCHEMA_VERSION,
+        "robot": h.robot.name,
+        "robot_file": q.robot_source,
+        "robot_fingerprint": hex(&arm.fingerprint()),
+        "library": lib,
+        "library_blake3": blake3::hash(&bytes).to_hex().to_string(),
+        "entry": h.entry.name,
+        "entry_index": h.entry.index,
+        "selected_by": h.entry.selected_by,
+        "joint_names": JOINT_NAMES,
+        "start": h.query.start,
+        "end": h.query.end,
+        "gains": {"kp": gains.kp, "kv": gains.kv},
+        "gains_changed": gains.kp != requested.kp || gains.kv != requested.kv,
+        "gains_requested": {"kp": requested.kp, "kv": requested.kv},
+        "d_bar": h.query.d_bar,
+        "segments": h.query.segments,
+        "split": {"depth": h.query.split_depth, "tolerance": h.query.split_tolerance},
+        "refine_budget": h.query.refine_budget,
+        "bound": query::kind_name(r.decided_by),
+        "motion_time": h.query.motion_time,
+        "rate_hz": rate,
+        "feasible": r.feasible,
+        "forced": forced,
+        "verdict": query::verdict_line(r, h),
+        "tau_max": arm.tau_max,
+        "torque_bound_per_joint": deciding.max_bound,
+        "torque_margin_per_joint": margin,
+        "units": {"t": "s", "q": "rad", "qdot": "rad/s", "qddot": "rad/s^2", "tau": "N m"},
+        "tau_note": "feed-forward torque: inverse dynamics M(q) qddot + C(q, qdot) qdot + G(q) + F(qdot) on the desired motion",
+        "notes": notes(),
+    }))
+}
+
 /// Why a streamed write stopped: the sampler's refusal, or the file system's.
 enum StreamError {
     Sample(CliError),
@@ -93,7 +163,16 @@ fn encode(
 ) -> Result<(), StreamError> {
     let row = |k: usize| sample(arm, sampler, times.at(k)).map_err(StreamError::Sample);
     match cfg.format {
+        EmitFormat::Yaml => {
+            let names: Vec<String> = JOINT_NAMES.iter().map(|n| n.to_string()).collect();
+            yaml_head(out, meta, &names)?;
+            for k in 0..times.len() {
+                let p = row(k)?;
+                yaml_point(out, p.t, &p.q, &p.qdot, &p.qddot, &p.tau)?;
+            }
+        }
         EmitFormat::Csv => {
+            csv_comments(out, meta)?;
             out.write_all(b"t,q1,q2,q3,qdot1,qdot2,qdot3,qddot1,qddot2,qddot3,tau1,tau2,tau3\n")?;
             for k in 0..times.len() {
                 let p = row(k)?;
@@ -159,6 +238,7 @@ pub fn write(
         format: match cfg.format {
             EmitFormat::Csv => "csv",
             EmitFormat::Json => "json",
+            EmitFormat::Yaml => "yaml",
         },
         rate: cfg.rate,
         rows: times.len(),

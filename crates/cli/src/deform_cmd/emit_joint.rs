@@ -109,13 +109,66 @@ impl Meta<'_> {
             "torque_margin_per_joint": margins,
             "units": {"t": "s", "q": "rad (revolute), m (prismatic)", "qd": "per s", "qdd": "per s^2",
                       "tau": "N m (revolute), N (prismatic)"},
-            "notes": [
-                "the motion ends at the goal's velocity, which need not be rest",
-                "tau is the feed-forward torque: the robot's inverse dynamics of (q, qd, qdd), friction included",
-                "the guarantee holds for these gains, d_bar and grid only; with --force it does not hold at all",
-            ],
+            "notes": notes(),
         })
     }
+}
+
+/// The notes every emitted file carries (both modes): what the motion and its torque are, and
+/// what the guarantee holds for.
+pub fn notes() -> serde_json::Value {
+    json!([
+        "the motion ends at the goal's velocity, which need not be rest",
+        "tau is the feed-forward torque: the robot's inverse dynamics of (q, qd, qdd), friction included",
+        "the guarantee holds for these gains, d_bar and grid only; with --force it does not hold at all",
+    ])
+}
+
+/// A CSV's metadata: one `# key: value` comment line per field of `doc` (value as JSON).
+pub fn csv_comments(w: &mut dyn Write, doc: &serde_json::Value) -> std::io::Result<()> {
+    for (k, v) in doc.as_object().expect("an object") {
+        writeln!(w, "# {k}: {v}")?;
+    }
+    Ok(())
+}
+
+/// The head of a ROS `trajectory_msgs/JointTrajectory` YAML: the notes as comments, the
+/// metadata as a mapping, the header, the joint names and the `points:` key.
+pub fn yaml_head(w: &mut dyn Write, doc: &serde_json::Value, names: &[String]) -> std::io::Result<()> {
+    writeln!(
+        w,
+        "# deform --emit: ROS trajectory_msgs/JointTrajectory (schema_version {EMIT_SCHEMA_VERSION})"
+    )?;
+    for note in doc["notes"].as_array().into_iter().flatten() {
+        writeln!(w, "# {}", note.as_str().unwrap_or_default())?;
+    }
+    writeln!(w, "metadata: {doc}")?;
+    writeln!(w, "header:\n  frame_id: \"\"")?;
+    writeln!(w, "joint_names: {}", json!(names))?;
+    writeln!(w, "points:")
+}
+
+/// One point of the YAML: positions, velocities, accelerations, effort and `time_from_start`
+/// as ROS splits it (whole seconds and nanoseconds).
+pub fn yaml_point(
+    w: &mut dyn Write,
+    t: f64,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    tau: &[f64],
+) -> std::io::Result<()> {
+    let ns = (t * 1e9).round() as u64;
+    writeln!(w, "  - positions: {}", list(q))?;
+    writeln!(w, "    velocities: {}", list(qd))?;
+    writeln!(w, "    accelerations: {}", list(qdd))?;
+    writeln!(w, "    effort: {}", list(tau))?;
+    writeln!(
+        w,
+        "    time_from_start: {{sec: {}, nanosec: {}}}",
+        ns / 1_000_000_000,
+        ns % 1_000_000_000
+    )
 }
 
 fn list(v: &[f64]) -> String {
@@ -143,9 +196,7 @@ pub fn write(
         let mut w = std::io::BufWriter::new(f);
         match format {
             Format::Csv => {
-                for (k, v) in doc.as_object().expect("an object") {
-                    writeln!(w, "# {k}: {v}")?;
-                }
+                csv_comments(&mut w, &doc)?;
                 let mut header = vec!["t".to_string()];
                 for p in ["q", "qd", "qdd", "tau"] {
                     header.extend(names.iter().map(|j| format!("{p}_{j}")));
@@ -159,19 +210,7 @@ pub fn write(
                 writeln!(w, "  \"joint_names\": {},", json!(names))?;
                 write!(w, "  \"samples\": [")?;
             }
-            Format::Yaml => {
-                writeln!(
-                    w,
-                    "# deform --emit: ROS trajectory_msgs/JointTrajectory (schema_version {EMIT_SCHEMA_VERSION})"
-                )?;
-                for note in doc["notes"].as_array().expect("notes") {
-                    writeln!(w, "# {}", note.as_str().unwrap_or_default())?;
-                }
-                writeln!(w, "metadata: {doc}")?;
-                writeln!(w, "header:\n  frame_id: \"\"")?;
-                writeln!(w, "joint_names: {}", json!(names))?;
-                writeln!(w, "points:")?;
-            }
+            Format::Yaml => yaml_head(&mut w, &doc, names)?,
         }
         for k in 0..times.len() {
             let t = times.at(k);
@@ -208,20 +247,7 @@ pub fn write(
                         list(tau)
                     )?;
                 }
-                Format::Yaml => {
-                    // time_from_start as ROS splits it: whole seconds and nanoseconds
-                    let ns = (t * 1e9).round() as u64;
-                    writeln!(w, "  - positions: {}", list(&q))?;
-                    writeln!(w, "    velocities: {}", list(&qd))?;
-                    writeln!(w, "    accelerations: {}", list(&qdd))?;
-                    writeln!(w, "    effort: {}", list(tau))?;
-                    writeln!(
-                        w,
-                        "    time_from_start: {{sec: {}, nanosec: {}}}",
-                        ns / 1_000_000_000,
-                        ns % 1_000_000_000
-                    )?;
-                }
+                Format::Yaml => yaml_point(&mut w, t, &q, &qd, &qdd, tau)?,
             }
         }
         if format == Format::Json {

@@ -46,19 +46,3 @@ pub fn document(
     };
     Ok(query::Document::new(&q.header, q.report(), fallback, exit_code, outputs).to_json()?)
 }
-
-/// The metadata an emitted JSON trajectory carries beside its samples.
-pub fn emit_meta(q: &Query<'_>, rate: f64) -> serde_json::Value {
-    let h = &q.header;
-    json!({
-        "robot": h.robot.name,
-        "entry": h.entry.name,
-        "start": h.query.start,
-        "end": h.query.end,
-        "motion_time": h.query.motion_time,
-        "rate_hz": rate,
-        "feasible": q.report().feasible,
-        "units": {"t": "s", "q": "rad", "qdot": "rad/s", "qddot": "rad/s^2", "tau": "N m"},
-        "tau_note": "feed-forward torque: inverse dynamics M(q) qddot + C(q, qdot) qdot + G(q) + F(qdot) on the desired motion",
-    })
-}

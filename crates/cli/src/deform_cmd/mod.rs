@@ -44,7 +44,7 @@ pub fn run(args: &DeformArgs) -> Result<i32, CliError> {
     // The session selects, deforms and checks, and when the check fails runs the paper's
     // remedies (then retiming when allowed) and re-checks the accepted parameters, so every
     // output below shows the motion that may be started.
-    let session = query::open_session(&cfg)?;
+    let (session, robot_source) = query::open_session(&cfg)?;
     if let (Some(e), None) = (&cfg.emit, cfg.motion_time) {
         // the size limit of --emit before the check, at the longest motion the query may pick
         let longest = session
@@ -54,7 +54,7 @@ pub fn run(args: &DeformArgs) -> Result<i32, CliError> {
             .fold(0.0f64, |m, o| m.max(o.problem.tf));
         emit::SampleTimes::new(longest, e.rate)?;
     }
-    let q = query::run_query(&cfg, &session)?;
+    let q = query::run_query(&cfg, &session, &robot_source)?;
     let fallback = q.answer.fallback.as_ref();
     let deformed = &q.answer.deformed;
 
@@ -78,7 +78,7 @@ pub fn run(args: &DeformArgs) -> Result<i32, CliError> {
     let emitted = match &cfg.emit {
         Some(e) if feasible || e.force => {
             let sampler = JointSampler::new(q.arm(), deformed);
-            let meta = json::emit_meta(&q, e.rate);
+            let meta = emit::meta(&q, &cfg.settings.gains, e.rate, !feasible)?;
             let out = emit::write(q.arm(), &sampler, e, &meta, !feasible)?;
             if !feasible {
                 notes.push(format!(
