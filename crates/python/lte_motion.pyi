@@ -176,7 +176,8 @@ class Report:
 
 class Session:
     """A robot and its open library (planar3 or joint space), queried many times; usable
-    from several threads. A joint-space library needs its chain's robot file."""
+    from several threads. The robot is the one the library carries; `robot`, when given,
+    must be that robot (an older library without one needs it)."""
 
     def __init__(self, library: Union[Library, _Path], robot: Optional[_Path] = None) -> None: ...
     @property

@@ -22,15 +22,30 @@ fn info_json_lists_the_entries() {
         assert!(e["status"] == "solved" || e["status"] == "failed");
         assert!(e["objective"].is_number() || e["status"] == "failed");
     }
-    // every entry of the 2 x 2 grid has two neighbours, so three starts; which won is named
+    // every entry of the 2 x 2 grid has two axis neighbours and one diagonal, so four
+    // first-round starts, then one second-round start per axis neighbour whose first round
+    // was won by a warm start; which won is named
+    let mut warm = 0;
     for e in entries.iter().filter(|e| e["status"] == "solved") {
         let o = &e["optimality"];
         assert_eq!(o["second_order"], "local-minimum", "{o}");
         let starts = o["starts"].as_array().unwrap();
-        assert_eq!(starts.len(), 3, "{o}");
+        let kinds: Vec<&str> = starts
+            .iter()
+            .map(|s| s["start"]["kind"].as_str().unwrap())
+            .collect();
+        let mut first = kinds[..4].to_vec();
+        first.sort_unstable();
+        assert_eq!(first, ["diagonal", "neighbour", "neighbour", "spec"], "{o}");
+        assert_eq!(kinds[0], "spec", "{o}");
+        assert!(
+            kinds[4..].iter().all(|k| *k == "refined") && kinds.len() <= 6,
+            "{o}"
+        );
         assert_eq!(starts[0]["name"], "spec");
         assert_eq!(starts[0]["sqp_iterations"], o["sqp_iterations_spec_start"]);
-        assert_eq!(o["warm_starts"], 2);
+        assert_eq!(o["warm_starts"].as_u64().unwrap() as usize, starts.len() - 1);
+        warm += starts.len() - 1;
         let won = o["winner"].as_str().unwrap();
         assert!(
             starts.iter().any(|s| s["name"] == won && s["solved"] == true),
@@ -42,7 +57,10 @@ fn info_json_lists_the_entries() {
         entries.iter().filter(|e| e["status"] == "solved").count()
     );
     assert_eq!(doc["multistart"]["spec_start_solves"], 4);
-    assert_eq!(doc["multistart"]["warm_start_solves"], 8);
+    assert_eq!(
+        doc["multistart"]["warm_start_solves"].as_u64().unwrap() as usize,
+        warm
+    );
     // and the table form names every entry, its second-order verdict and the starts
     let (so, _) = run_ok(&["info", out.to_str().unwrap()], 0);
     assert!(

@@ -21,9 +21,6 @@ use pyo3::types::{PyAny, PyDict};
 use std::path::PathBuf;
 use std::sync::Arc;
 
-/// The robot file a planar3 session uses when none is given: the `deform` binary's default.
-const DEFAULT_ROBOT: &str = "configs/planar3.toml";
-
 /// The robot and library of a session, by kind.
 enum Mode {
     /// planar3: the deform crate's session.
@@ -210,10 +207,11 @@ fn refuse_foreign(kind: &str, given: &[(&str, bool)], other: &str) -> PyResult<(
 
 #[pymethods]
 impl Session {
-    /// Opens a session on `library` (a `Library` or a path) of either kind for the robot
-    /// file `robot`: for a planar3 library default `configs/planar3.toml`, as `deform`'s,
-    /// relative to the working folder; a joint-space library needs its chain's robot file
-    /// (e.g. `robots/panda.toml`, `deform --robot`). The workspace constants a planar3
+    /// Opens a session on `library` (a `Library` or a path) of either kind with the robot the
+    /// library carries, or the robot file `robot` when given, which must be that robot (a
+    /// mismatch names the parameter that differs), as `deform --robot`. An older library
+    /// that carries none needs `robot` (a planar3 one defaults to `configs/planar3.toml`,
+    /// relative to the working folder). The workspace constants a planar3
     /// library stores are used; a library without them has them computed here (a few tenths
     /// of a second, the GIL released). Raises `BadInput` for a robot or library file `deform`
     /// refuses, with its message.
@@ -228,33 +226,25 @@ impl Session {
         };
         py.allow_threads(|| {
             if library::format::joint::is_joint_library_file(&library_file) {
-                let Some(robot_file) = robot else {
-                    return Err(bad_input(format!(
-                        "{}: a joint-space library needs its chain's robot file, as deform's --robot; \
-                         give robot=\"robots/ROBOT.toml\" (e.g. robots/panda.toml)",
-                        library_file.display()
-                    )));
-                };
-                let chain = query::joint::open_chain(&robot_file).map_err(query_err)?;
-                let library = query::joint::open_library(&library_file, &chain).map_err(query_err)?;
+                let (library, chain, source) =
+                    query::joint::open_library(&library_file, robot.as_deref()).map_err(query_err)?;
                 return Ok(Self {
                     core: Arc::new(Core {
                         mode: Mode::Joint {
                             chain: Box::new(chain),
                             library,
                         },
-                        robot_file,
+                        robot_file: PathBuf::from(source),
                         library_file,
                     }),
                 });
             }
-            let robot_file = robot.unwrap_or_else(|| PathBuf::from(DEFAULT_ROBOT));
-            let arm = query::load_robot(&robot_file).map_err(query_err)?;
-            let lib = query::load_library(&library_file, &arm).map_err(query_err)?;
+            let (lib, arm, source) =
+                query::open_library(&library_file, robot.as_deref()).map_err(query_err)?;
             Ok(Self {
                 core: Arc::new(Core {
                     mode: Mode::Task(Box::new(deform::Session::new(arm, lib))),
-                    robot_file,
+                    robot_file: PathBuf::from(source),
                     library_file,
                 }),
             })
@@ -276,7 +266,7 @@ impl Session {
         }
     }
 
-    /// The robot file as given.
+    /// The robot's source: the robot file given, or the library's own robot.
     #[getter]
     fn robot_file(&self) -> String {
         self.core.robot_file.display().to_string()
@@ -726,7 +716,7 @@ impl Report {
                 };
                 query::joint::JointDocument::new(
                     &chain.model.name,
-                    &self.core.robot_file,
+                    &self.core.robot_file.display().to_string(),
                     &self.core.library_file,
                     j,
                     query::joint::exit_code(&j.report),

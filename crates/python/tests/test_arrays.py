@@ -85,6 +85,8 @@ def test_sample_matches_emit(session, tmp_path):
     subprocess.run([str(DEFORM), "--library", LIBRARY, "--robot", ROBOT,
                     "--goal=-0.23,0.56,0.64,-0.53,0.66,0.03", "--time", "1.0",
                     "--emit", str(out), "--rate", "50"], check=True, capture_output=True)
-    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    # '#' lines state the guarantee's conditions, then the header row
+    data = [l for l in out.read_text().splitlines() if not l.startswith("#")]
+    rows = np.loadtxt(data[1:], delimiter=",")
     t, q, qd, qdd, tau = session.deform(goal=PAPER_GOAL, time=1.0).sample(50)
     np.testing.assert_array_equal(rows, np.column_stack([t, q, qd, qdd, tau]))

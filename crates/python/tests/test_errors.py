@@ -36,11 +36,6 @@ def test_bad_robot_file(tmp_path):
         lte_motion.Session(LIBRARY, robot=str(f))
 
 
-def test_joint_library_session_needs_its_robot():
-    with pytest.raises(lte_motion.BadInput, match="joint-space library needs its chain's robot file"):
-        lte_motion.Session("trajectories/panda.lib")
-
-
 @pytest.mark.parametrize(
     "query, fragment",
     [

@@ -151,10 +151,10 @@ def test_sample_matches_emit(sessions, tmp_path):
     np.testing.assert_array_equal(q, [s["q"] for s in emitted])
 
 
-def test_robot_is_required_and_checked():
-    with pytest.raises(lte_motion.BadInput, match="robot="):
-        lte_motion.Session("trajectories/panda.lib")
-    with pytest.raises(lte_motion.BadInput, match="baked for robot `panda`"):
+def test_the_carried_robot_is_used_and_a_given_one_checked():
+    s = lte_motion.Session("trajectories/panda.lib")
+    assert (s.robot, s.dof) == ("panda", 7) and "carried by the library" in s.robot_file
+    with pytest.raises(lte_motion.BadInput, match="differs from the robot .* in name: `ur5` vs `panda`"):
         lte_motion.Session("trajectories/panda.lib", robot="robots/ur5.toml")
     with pytest.raises(lte_motion.BadInput, match="not a planar3 file"):
         lte_motion.Session("trajectories/panda.lib", robot="configs/planar3.toml")

@@ -36,33 +36,13 @@ pub const POSE_WEIGHT: f64 = 0.1;
 /// incompatible change (2: `verdict` objects with a `kind`, `joint_names` at the top).
 pub const JOINT_SCHEMA_VERSION: u32 = 2;
 
-/// The chain's robot file at `robot`, refused with the `--robot` flag named when it is a
-/// planar3 file or does not load.
-pub fn open_chain(robot: &Path) -> Result<Chain, QueryError> {
-    let robot_shown = shown(&robot.display().to_string());
-    if !robot::chain::is_chain_file(robot) {
-        return Err(QueryError::input(format!(
-            "--robot {robot_shown}: a joint-space library needs the chain's robot file (a TOML overlay naming a URDF, e.g. robots/panda.toml), not a planar3 file"
-        )));
-    }
-    Chain::from_file(robot).map_err(|e| {
-        QueryError::input(format!(
-            "--robot {robot_shown}: {}",
-            e.to_string().replace('\n', " ")
-        ))
-    })
-}
-
-/// The joint-space library at `path`, refused when it was baked for another robot than
-/// `chain` (or is not a joint library, or is damaged).
-pub fn open_library(path: &Path, chain: &Chain) -> Result<JointLibrary, QueryError> {
-    library::format::joint::read_for_robot(path, &chain.fingerprint(), &chain.model.name).map_err(|e| {
-        QueryError::input(format!(
-            "--library {}: {}; pass the robot file it was baked for",
-            shown(&path.display().to_string()),
-            e.to_string().replace('\n', " ")
-        ))
-    })
+/// The joint-space library at `path` and its chain: the one it carries, or the robot file
+/// `robot` when given, which must be that chain ([`library::robot_file::open_joint`]; a
+/// mismatch names the parameter that differs). Returns the library, the chain and how
+/// messages name the chain's source.
+pub fn open_library(path: &Path, robot: Option<&Path>) -> Result<(JointLibrary, Chain, String), QueryError> {
+    library::robot_file::open_joint(path, robot)
+        .map_err(|e| QueryError::input(e.to_string().replace('\n', " ")))
 }
 
 /// What a query asks: the joint-state goal (end, start, motion time), or a tip pose and
@@ -364,7 +344,7 @@ pub struct JointDocument<'a, O: Serialize> {
     pub mode: &'static str,
     /// The robot's name.
     pub robot: &'a str,
-    /// The robot file as given.
+    /// The robot's source: the file given, or the library's own robot.
     pub robot_file: String,
     /// The library file as given.
     pub library: String,
@@ -386,11 +366,11 @@ pub struct JointDocument<'a, O: Serialize> {
 }
 
 impl<'a, O: Serialize> JointDocument<'a, O> {
-    /// The document of `answer` on the robot `robot` (its file `robot_file`) and the
-    /// library file `library`, both as given.
+    /// The document of `answer` on the robot `robot` (its source `robot_file`, as
+    /// [`open_library`] names it) and the library file `library`, as given.
     pub fn new(
         robot: &'a str,
-        robot_file: &Path,
+        robot_file: &str,
         library: &Path,
         answer: &'a JointAnswer,
         exit_code: i32,
@@ -400,7 +380,7 @@ impl<'a, O: Serialize> JointDocument<'a, O> {
             schema_version: JOINT_SCHEMA_VERSION,
             mode: "joint",
             robot,
-            robot_file: robot_file.display().to_string(),
+            robot_file: robot_file.to_string(),
             library: library.display().to_string(),
             joint_names: &answer.report.joint_names,
             selection: &answer.selection,

@@ -45,10 +45,10 @@ pub struct JointDeformArgs {
     /// Joint-space trajectory library baked by `ocp-bake` for the robot.
     #[arg(long, value_name = "LIB")]
     pub library: PathBuf,
-    /// The chain's robot file (TOML overlay naming a URDF, e.g. robots/panda.toml); required
-    /// with a joint library, and must be the robot the library was baked for.
+    /// The chain's robot file (TOML overlay naming a URDF, e.g. robots/panda.toml) [default:
+    /// the robot the library carries]; given, it must be that robot.
     #[arg(long, value_name = "FILE")]
-    pub robot: PathBuf,
+    pub robot: Option<PathBuf>,
     /// New end state q1,...,qn,qdot1,...,qdotn (rad, rad/s) [default: the entry's end].
     #[arg(long, value_name = "Q..,QDOT..", allow_hyphen_values = true)]
     pub goal_q: Option<String>,
@@ -110,7 +110,7 @@ pub struct JointDeformArgs {
     /// feed-forward torque per joint, with the guarantee's conditions (robot and library
     /// fingerprints, entry, gains, d_bar, K, verdict, margins) in the file. Only when the
     /// verdict is feasible unless --force; written through a temporary file and a rename.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, short = 'o', visible_alias = "out", value_name = "FILE")]
     pub emit: Option<PathBuf>,
     /// Sample rate of --emit (Hz, > 0): rows at t = k / HZ up to t_h, plus t_h itself.
     #[arg(
@@ -317,8 +317,8 @@ fn summary(robot: &str, lib: &Path, a: &JointAnswer) -> String {
 
 /// Runs `deform` on a joint-space library and returns its exit code.
 pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
-    let chain = query::joint::open_chain(&args.robot)?;
-    let lib = query::joint::open_library(&args.library, &chain)?;
+    let (lib, chain, robot_source) = query::joint::open_library(&args.library, args.robot.as_deref())?;
+    let robot_path = args.robot.clone().unwrap_or_default();
     let max_time = super::config::parse_max_time(&args.max_time)?;
     let emit = match &args.emit {
         Some(path) => {
@@ -336,7 +336,7 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
             }
             crate::common::refuse_same_file(
                 &outputs,
-                &[("--library", &args.library), ("--robot", &args.robot)],
+                &[("--library", &args.library), ("--robot", &robot_path)],
             )?;
             Some((path, format, rate))
         }
@@ -351,7 +351,7 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
         }
         crate::common::refuse_same_file(
             &[("--plot", plot)],
-            &[("--library", &args.library), ("--robot", &args.robot)],
+            &[("--library", &args.library), ("--robot", &robot_path)],
         )?;
     }
     let n = chain.dof();
@@ -497,7 +497,7 @@ pub fn run(args: &JointDeformArgs) -> Result<i32, CliError> {
         };
         let doc = JointDocument::new(
             &chain.model.name,
-            &args.robot,
+            &robot_source,
             &args.library,
             &answer,
             code,
