@@ -6,7 +6,7 @@ import subprocess
 import pytest
 
 import lte_motion
-from conftest import ROOT
+from conftest import OCP_BAKE, ROOT
 
 
 def test_bake_paper(tmp_path):
@@ -61,7 +61,7 @@ def test_bake_small_spec_equals_ocp_bake(tmp_path):
     assert (r.entries, r.solved, r.reused) == (2, 2, 0)
     assert [s[:3] for s in seen] == [(1, 2, 0), (2, 2, 0)]
     assert sorted(s[3] for s in seen) == sorted(e.name for e in lte_motion.Library.open(str(tmp_path / "py.lib")).entries)
-    subprocess.run([str(ROOT / "target/release/ocp-bake"), "--config", str(spec), "--out",
+    subprocess.run([str(OCP_BAKE), "--config", str(spec), "--out",
                     str(tmp_path / "cli.lib"), "--jobs", "1"], check=True, capture_output=True)
     assert (tmp_path / "py.lib").read_bytes() == (tmp_path / "cli.lib").read_bytes()
     # a resume reuses both
@@ -84,7 +84,7 @@ def test_bad_spec(tmp_path):
     with pytest.raises(lte_motion.BadInput) as e:
         lte_motion.bake(str(spec), str(tmp_path / "o.lib"))
     # the message ocp-bake prints
-    p = subprocess.run([str(ROOT / "target/release/ocp-bake"), "--config", str(spec), "--out",
+    p = subprocess.run([str(OCP_BAKE), "--config", str(spec), "--out",
                         str(tmp_path / "o.lib")], capture_output=True, text=True)
     assert p.returncode == 2
     assert e.value.args[0] in p.stderr
