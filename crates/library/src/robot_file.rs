@@ -378,48 +378,52 @@ impl RobotOf<'_> {
     /// A given file must be the carried robot (a mismatch names the parameter that differs);
     /// beside an older library it must match the fingerprint.
     pub fn planar3(&self, given: Option<&Path>, default: &Path) -> Result<(Planar3, String), RobotFileError> {
-        let Some(carried) = self.carried else {
-            let path = match given {
-                Some(p) => p,
-                None => {
-                    if !default.is_file() {
-                        return Err(RobotFileError::NoRobot {
-                            library: self.library.to_string(),
-                            version: self.version,
-                            default: format!(
-                                ", and there is no default robot file {} in the working directory",
-                                default.display()
-                            ),
-                        });
-                    }
-                    default
-                }
-            };
-            let (_, arm) = RobotFile::read_planar3(path)?;
-            if &arm.fingerprint() != self.fingerprint {
-                return Err(self.foreign(path));
+        let path = match (given, self.carried) {
+            (None, None) if !default.is_file() => {
+                return Err(RobotFileError::NoRobot {
+                    library: self.library.to_string(),
+                    version: self.version,
+                    default: format!(
+                        ", and there is no default robot file {} in the working directory",
+                        default.display()
+                    ),
+                });
             }
-            return Ok((arm, path.display().to_string()));
+            (None, None) => Some(default),
+            _ => given,
         };
-        let own = carried.planar3(self.library, self.fingerprint)?;
-        match given {
-            None => Ok((
-                own,
-                format!("carried by the library, baked from {}", carried.file()),
-            )),
-            Some(path) => {
-                let (_, arm) = RobotFile::read_planar3(path)?;
-                if &arm.fingerprint() != self.fingerprint {
-                    return Err(self.mismatch(path, carried, planar3_difference(&arm, &own)));
-                }
-                Ok((arm, path.display().to_string()))
-            }
-        }
+        self.resolve(
+            path,
+            |p| RobotFile::read_planar3(p).map(|(_, arm)| arm),
+            Planar3::fingerprint,
+            |c| c.planar3(self.library, self.fingerprint),
+            planar3_difference,
+        )
     }
 
     /// The chain of a joint-space library, with the robot file `given` (--robot) if any: as
     /// [`RobotOf::planar3`], without a default (an older joint library needs --robot).
     pub fn chain(&self, given: Option<&Path>) -> Result<(Chain, String), RobotFileError> {
+        self.resolve(
+            given,
+            |p| RobotFile::read_chain(p).map(|(_, chain)| chain),
+            Chain::fingerprint,
+            |c| c.chain(self.library, self.fingerprint),
+            chain_difference,
+        )
+    }
+
+    /// The robot of either kind: the carried one, or the file `given` checked against the
+    /// carried robot (`difference` names what differs) or, beside an older library, against
+    /// the stored fingerprint.
+    fn resolve<R>(
+        &self,
+        given: Option<&Path>,
+        read: impl Fn(&Path) -> Result<R, RobotFileError>,
+        fingerprint: fn(&R) -> [u8; 32],
+        rebuild: impl Fn(&RobotFile) -> Result<R, RobotFileError>,
+        difference: fn(&R, &R) -> Option<String>,
+    ) -> Result<(R, String), RobotFileError> {
         let Some(carried) = self.carried else {
             let Some(path) = given else {
                 return Err(RobotFileError::NoRobot {
@@ -428,24 +432,24 @@ impl RobotOf<'_> {
                     default: String::new(),
                 });
             };
-            let (_, chain) = RobotFile::read_chain(path)?;
-            if &chain.fingerprint() != self.fingerprint {
+            let robot = read(path)?;
+            if &fingerprint(&robot) != self.fingerprint {
                 return Err(self.foreign(path));
             }
-            return Ok((chain, path.display().to_string()));
+            return Ok((robot, path.display().to_string()));
         };
-        let own = carried.chain(self.library, self.fingerprint)?;
+        let own = rebuild(carried)?;
         match given {
             None => Ok((
                 own,
                 format!("carried by the library, baked from {}", carried.file()),
             )),
             Some(path) => {
-                let (_, chain) = RobotFile::read_chain(path)?;
-                if &chain.fingerprint() != self.fingerprint {
-                    return Err(self.mismatch(path, carried, chain_difference(&chain, &own)));
+                let robot = read(path)?;
+                if &fingerprint(&robot) != self.fingerprint {
+                    return Err(self.mismatch(path, carried, difference(&robot, &own)));
                 }
-                Ok((chain, path.display().to_string()))
+                Ok((robot, path.display().to_string()))
             }
         }
     }
