@@ -25,6 +25,7 @@
 pub mod batch;
 pub mod check;
 pub mod checkpoint;
+pub mod guard;
 pub mod joint;
 pub mod limits;
 pub mod merge;

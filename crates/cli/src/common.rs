@@ -243,54 +243,7 @@ pub fn write_atomic_with(
 
 pub use query::entry_index;
 
-/// Whether two paths name the same file: the same canonical path, or (where both exist) the
-/// same device and inode, so symlinks, `..` detours and hard links are all caught. A path that
-/// does not exist yet is compared through its canonical folder and its file name.
-pub fn same_file(a: &Path, b: &Path) -> bool {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::MetadataExt;
-        if let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b)) {
-            return ma.dev() == mb.dev() && ma.ino() == mb.ino();
-        }
-    }
-    match (canonical(a), canonical(b)) {
-        (Some(ca), Some(cb)) => ca == cb,
-        _ => false,
-    }
-}
-
-/// The canonical form of `path`; for a missing file, its canonical folder joined with its name.
-fn canonical(path: &Path) -> Option<std::path::PathBuf> {
-    if let Ok(c) = std::fs::canonicalize(path) {
-        return Some(c);
-    }
-    let name = path.file_name()?;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    Some(std::fs::canonicalize(dir).ok()?.join(name))
-}
-
-/// Refuses any output that is the same file as an input or as another output (see
-/// [`same_file`]), before any work: writing it would replace the input. `outputs` and
-/// `inputs` pair each path with the flag that named it, for the message.
-pub fn refuse_same_file(outputs: &[(&str, &Path)], inputs: &[(&str, &Path)]) -> Result<(), CliError> {
-    for (i, (oflag, out)) in outputs.iter().enumerate() {
-        for (iflag, input) in inputs.iter().chain(&outputs[..i]) {
-            if same_file(out, input) {
-                return Err(CliError::input(format!(
-                    "{oflag} {} is the same file as {iflag} {}: writing it would replace that file; \
-                     name another output file",
-                    shown(&out.display().to_string()),
-                    shown(&input.display().to_string())
-                )));
-            }
-        }
-    }
-    Ok(())
-}
+pub use ::bake::guard::{refuse_same_file, same_file};
 
 /// Whether stdout was open when the process started. The Rust runtime reopens a closed
 /// stdout (`>&-`) on /dev/null before `main` (read-write, which no shell redirection does), and

@@ -35,3 +35,18 @@ pub struct Library {
     /// rebuilds its robot (absent in libraries of format version 3 and older).
     pub robot: Option<RobotFile>,
 }
+
+/// A name from a file or a flag as a terminal line shows it: control characters (newlines,
+/// ANSI escapes, NUL) and the backslash escaped as in Rust (`\n`, `\u{1b}`, `\\`), every other
+/// character as it is, so a crafted name can neither forge lines nor drive the terminal.
+pub fn shown(name: &str) -> String {
+    let mut s = String::with_capacity(name.len());
+    for c in name.chars() {
+        if c.is_control() || c == '\\' {
+            s.extend(c.escape_debug());
+        } else {
+            s.push(c);
+        }
+    }
+    s
+}

@@ -140,8 +140,12 @@ pub fn bake_library(
     let mut progress = PyProgress::new(progress);
     let done = py.allow_threads(|| -> Result<Option<BakeResult>, ::bake::BakeError> {
         let path = out.display().to_string();
+        // ocp-bake's checks: the spec and its robot file are regular files and neither is the
+        // output or its checkpoint; no other writer holds the output (until this returns)
+        ::bake::guard::guard_files(&spec, None, &out)?;
         Ok(match AnySpec::from_file(&spec)? {
             AnySpec::Task(s) => {
+                let _lock = ::bake::guard::guard_files(&spec, Some(&s.robot_path), &out)?;
                 let plan = Bake::new(&s, &out).jobs(jobs).resume(resume).plan()?;
                 match plan.run(&progress.cancel.clone(), &mut progress)? {
                     BakeEnd::Done(r) => Some(BakeResult {
@@ -162,6 +166,7 @@ pub fn bake_library(
                 }
             }
             AnySpec::Joint(s) => {
+                let _lock = ::bake::guard::guard_files(&spec, Some(&s.robot_path), &out)?;
                 let plan = JointBake::new(&s, &out).jobs(jobs).resume(resume).plan()?;
                 match plan.run(&progress.cancel.clone(), &mut progress)? {
                     BakeEnd::Done(r) => Some(BakeResult {

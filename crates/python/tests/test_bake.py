@@ -92,3 +92,20 @@ def test_bad_spec(tmp_path):
         lte_motion.check("trajectories/paper.lib", str(spec))
     with pytest.raises(lte_motion.BadInput, match="jobs 0"):
         lte_motion.bake("configs/paper.toml", str(tmp_path / "o.lib"), jobs=0)
+
+
+def test_bake_refuses_to_write_over_its_spec_and_a_locked_output(tmp_path):
+    import fcntl
+
+    spec = small_spec(tmp_path)
+    before = spec.read_bytes()
+    with pytest.raises(lte_motion.BadInput, match="is the same file as --config"):
+        lte_motion.bake(str(spec), str(spec))
+    assert spec.read_bytes() == before
+    # a second writer of the same output (ocp-bake's lock file beside it) is refused at once
+    out = tmp_path / "held.lib"
+    with open(tmp_path / ".held.lib.lock", "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(lte_motion.BadInput, match="is writing this file"):
+            lte_motion.bake(str(spec), str(out), jobs=1)
+    assert not out.exists()

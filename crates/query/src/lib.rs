@@ -5,7 +5,7 @@
 //!   poses checked against the robot and the library refused when it has nothing to deform;
 //! * [`answer`] — one [`deform::Request`] answered and described: the [`Header`] facts (entry,
 //!   distance, deformation size, grid), a report whose bounds overflowed refused;
-//! * [`Document`] — the `deform --json` document (schema: README.md, "`deform --json`: the
+//! * [`Document`] — the `deform --json` document (schema: docs/outputs.md, "`deform --json`: the
 //!   document"), [`verdict_line`] its verdict in words;
 //! * [`QueryError`] — the one-line messages for bad input and internal faults, with their
 //!   [`ErrorKind`] (an infeasible motion is an answer, not an error);
@@ -88,20 +88,7 @@ impl fmt::Display for QueryError {
 
 impl std::error::Error for QueryError {}
 
-/// A name from a file or a flag as a terminal line shows it: control characters (newlines,
-/// ANSI escapes, NUL) and the backslash escaped as in Rust (`\n`, `\u{1b}`, `\\`), every other
-/// character as it is, so a crafted name can neither forge lines nor drive the terminal.
-pub fn shown(name: &str) -> String {
-    let mut s = String::with_capacity(name.len());
-    for c in name.chars() {
-        if c.is_control() || c == '\\' {
-            s.extend(c.escape_debug());
-        } else {
-            s.push(c);
-        }
-    }
-    s
-}
+pub use library::shown;
 
 /// Formats a number a user gave as short as it reads back (`1.2`, `0.0001`), switching to
 /// scientific form when it is huge or tiny (`1e300`, not 301 digits).

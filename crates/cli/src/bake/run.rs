@@ -5,9 +5,8 @@
 //! checkpoint (`<out>.partial`); `--out` is written once, complete, through a rename;
 //! SIGINT/SIGTERM stop the batch between entries ([`super::interrupt`]).
 
-use super::guard::{OutputLock, input_file};
 use super::interrupt::Interrupt;
-use crate::common::{CliError, EXIT_FAILED, EXIT_OK, fmt_num, note, print_out, refuse_same_file, shown};
+use crate::common::{CliError, EXIT_FAILED, EXIT_OK, fmt_num, note, print_out, shown};
 use crate::outln;
 use ::bake::joint::JointSpec;
 use ::bake::output::Shard;
@@ -20,7 +19,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use library::{Entry, EntryStatus, SolveRecord};
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 /// Flags of a bake (`ocp-bake --config SPEC --out LIB`).
@@ -466,26 +465,7 @@ pub fn finish<L, E: BakedEntry>(
     })
 }
 
-/// The checks of a bake's files before any work: the spec and the robot file are regular
-/// files, neither is the output or its checkpoint, and no other `ocp-bake` writes the output
-/// (the lock is held until the returned value drops). `robot` is `None` before the spec is
-/// read (then only the spec is checked); any kind of bake calls this with its own files.
-pub fn guard_files(config: &Path, robot: Option<&Path>, out: &Path) -> Result<Option<OutputLock>, CliError> {
-    let checkpoint = ::bake::checkpoint::path_for(out);
-    let outputs = [("--out", out), ("--out's checkpoint", checkpoint.as_path())];
-    let Some(robot) = robot else {
-        input_file("--config", config)?;
-        refuse_same_file(&outputs, &[("--config", config)])?;
-        return Ok(None);
-    };
-    input_file("the spec's robot file", robot)?;
-    refuse_same_file(
-        &outputs,
-        &[("--config", config), ("the spec's robot file", robot)],
-    )?;
-    ::bake::output::ensure_writable(out, "--out")?;
-    OutputLock::acquire(out, "--out").map(Some)
-}
+pub use ::bake::guard::guard_files;
 
 /// Runs a bake.
 pub fn run(args: &BakeArgs) -> Result<i32, CliError> {
