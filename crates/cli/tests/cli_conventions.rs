@@ -1,5 +1,8 @@
 //! Issue 14 item 7, CLI conventions: `-h` of both tools prints the tool's own about text (it
-//! printed the cli crate's description), and a bare `ocp-bake` lists its subcommands.
+//! printed the cli crate's description), and a bare `ocp-bake` lists its subcommands. Items 1,
+//! 3 and 9, the documents a user's clone holds: every link resolves inside the repository,
+//! nothing points outside it, the README stays a guide, and deny.toml records the bincode
+//! decision.
 
 use std::process::Command;
 
@@ -100,4 +103,101 @@ fn huge_numbers_in_errors_are_printed_in_scientific_form() {
             "{args:?}: {err}"
         );
     }
+}
+
+fn repo() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// The documents a user reads: the README, ARCHITECTURE.md, docs/ and the crates' READMEs.
+fn documents() -> Vec<std::path::PathBuf> {
+    let root = repo();
+    let mut docs = vec![root.join("README.md"), root.join("ARCHITECTURE.md")];
+    for dir in ["docs", "crates/python", "crates/campaign"] {
+        for e in std::fs::read_dir(root.join(dir)).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|x| x == "md") {
+                docs.push(p);
+            }
+        }
+    }
+    docs
+}
+
+#[test]
+fn every_document_link_resolves_inside_the_repository() {
+    let root = std::fs::canonicalize(repo()).unwrap();
+    let mut checked = 0;
+    for doc in documents() {
+        let text = std::fs::read_to_string(&doc).unwrap();
+        let name = doc.display().to_string();
+        // the method's source is cited in docs/method.md, never linked out of the clone
+        for outside in ["../shared", "shared/SPEC", "shared/paper"] {
+            assert!(
+                !text.contains(outside),
+                "{name} points outside the repository ({outside})"
+            );
+        }
+        for (at, _) in text.match_indices("](") {
+            let rest = &text[at + 2..];
+            let Some(end) = rest.find(')') else { continue };
+            let target = rest[..end].split('#').next().unwrap();
+            if target.is_empty()
+                || target.contains("://")
+                || target.starts_with("mailto:")
+                || target.contains(' ')
+            {
+                continue;
+            }
+            let path = doc.parent().unwrap().join(target);
+            let resolved = std::fs::canonicalize(&path)
+                .unwrap_or_else(|e| panic!("{name}: the link ({target}) names no file: {e}"));
+            assert!(
+                resolved.starts_with(&root),
+                "{name}: the link ({target}) leaves the repository"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 10, "only {checked} links found: is the parser broken?");
+}
+
+#[test]
+fn the_readme_is_a_guide_and_the_details_live_in_docs() {
+    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    for section in [
+        "## Set-up on a fresh machine",
+        "### Install",
+        "## The two tools",
+        "## Your own arm",
+        "## Failure behaviour",
+        "## Layout",
+    ] {
+        assert!(readme.contains(section), "README lacks {section}");
+    }
+    // measured figures and output schemas live in docs/, linked from the README
+    for doc in ["docs/method.md", "docs/outputs.md", "docs/BENCHMARKS.md"] {
+        assert!(
+            readme.contains(&format!("]({doc})")),
+            "README does not link {doc}"
+        );
+    }
+    assert!(
+        readme.len() < 48_000,
+        "README is {} bytes: move details to docs/",
+        readme.len()
+    );
+}
+
+#[test]
+fn deny_toml_acknowledges_the_bincode_advisory_with_its_reason() {
+    let deny = std::fs::read_to_string(repo().join("deny.toml")).unwrap();
+    let line = deny
+        .lines()
+        .find(|l| l.contains("RUSTSEC-2025-0141"))
+        .expect("deny.toml acknowledges RUSTSEC-2025-0141 (bincode unmaintained)");
+    assert!(
+        line.contains("reason") && line.contains("library::format"),
+        "{line}"
+    );
 }

@@ -333,7 +333,7 @@ pub fn verdict_line(r: &JointReport) -> String {
     }
 }
 
-/// The joint-space `deform --json` document (schema: README.md, "`deform --json` on a
+/// The joint-space `deform --json` document (schema: docs/outputs.md, "`deform --json` on a
 /// joint-space library"). `O` holds what only some callers produce (the CLI's simulation),
 /// flattened after the report; [`crate::NoOutputs`] when none.
 #[derive(Debug, Serialize)]

@@ -1,5 +1,5 @@
 //! `--json`: [`query::Document`], the header fields and the deform crate's [`deform::Report`]
-//! flattened beside them, with the CLI's outputs (schema: README.md, section "`deform --json`: the document").
+//! flattened beside them, with the CLI's outputs (schema: docs/outputs.md, "`deform --json`: the document").
 
 use super::config::DeformConfig;
 use super::emit::Emitted;
