@@ -3,6 +3,7 @@
 
 #[path = "../../deform/tests/joint_fixture/mod.rs"]
 mod joint_fixture;
+mod ros_yaml;
 use joint_fixture::*;
 use std::path::PathBuf;
 use std::process::Command;
@@ -317,7 +318,6 @@ fn plot_draws_a_row_per_joint_and_refuses_bad_outputs() {
 /// samples; an unproven motion is written only with --force, and then says so.
 #[test]
 fn emit_writes_csv_json_and_ros_yaml_with_the_guarantees_conditions() {
-    use yaml_rust2::YamlLoader;
     let dir = tempfile::tempdir().unwrap();
     let lib = library(dir.path());
     let lib = lib.to_str().unwrap();
@@ -349,32 +349,8 @@ fn emit_writes_csv_json_and_ros_yaml_with_the_guarantees_conditions() {
     assert_eq!(meta["rows"].as_u64().unwrap() as usize, samples.len());
     // the YAML: ROS's JointTrajectory shape, the same numbers as the JSON
     let text = std::fs::read_to_string(&yaml_p).unwrap();
-    let y = &YamlLoader::load_from_str(&text).unwrap()[0];
+    let y = &ros_yaml::parse_and_match(&text, samples, ["q", "qd", "qdd", "tau"]);
     assert_eq!(y["joint_names"][0].as_str(), Some("panda_joint1"));
-    let points = y["points"].as_vec().unwrap();
-    assert_eq!(points.len(), samples.len());
-    let f = |v: &yaml_rust2::Yaml| v.as_f64().unwrap();
-    for (p, s) in points.iter().zip(samples) {
-        for (key, ros) in [
-            ("q", "positions"),
-            ("qd", "velocities"),
-            ("qdd", "accelerations"),
-            ("tau", "effort"),
-        ] {
-            let a: Vec<f64> = p[ros].as_vec().unwrap().iter().map(f).collect();
-            let b: Vec<f64> = s[key]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|v| v.as_f64().unwrap())
-                .collect();
-            assert_eq!(a, b, "{ros}");
-        }
-        let t = s["t"].as_f64().unwrap();
-        let ns = p["time_from_start"]["sec"].as_i64().unwrap() * 1_000_000_000
-            + p["time_from_start"]["nanosec"].as_i64().unwrap();
-        assert_eq!(ns, (t * 1e9).round() as i64);
-    }
     assert_eq!(
         y["metadata"]["robot_fingerprint"].as_str(),
         meta["robot_fingerprint"].as_str()

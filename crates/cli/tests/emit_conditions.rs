@@ -3,6 +3,8 @@
 //! split settings, verdict, margins), a `--force`d infeasible CSV says so, and the ROS
 //! `trajectory_msgs/JointTrajectory` YAML reads back through a YAML parser to the JSON's numbers.
 
+mod ros_yaml;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -169,7 +171,6 @@ fn a_forced_infeasible_csv_says_it_is_infeasible() {
 
 #[test]
 fn the_ros_yaml_reads_back_to_the_json() {
-    use yaml_rust2::YamlLoader;
     let dir = tempfile::tempdir().unwrap();
     let (json, yaml) = (dir.path().join("m.json"), dir.path().join("m.yaml"));
     for p in [&json, &yaml] {
@@ -192,7 +193,7 @@ fn the_ros_yaml_reads_back_to_the_json() {
         text.contains("# the motion ends at the goal's velocity"),
         "{text}"
     );
-    let y = &YamlLoader::load_from_str(&text).unwrap()[0];
+    let y = &ros_yaml::parse_and_match(&text, samples, ["q", "qdot", "qddot", "tau"]);
     let names: Vec<&str> = y["joint_names"]
         .as_vec()
         .unwrap()
@@ -200,29 +201,6 @@ fn the_ros_yaml_reads_back_to_the_json() {
         .map(|v| v.as_str().unwrap())
         .collect();
     assert_eq!(names, ["q1", "q2", "q3"]);
-    let points = y["points"].as_vec().unwrap();
-    assert_eq!(points.len(), samples.len());
-    let f = |v: &yaml_rust2::Yaml| v.as_f64().unwrap();
-    for (p, s) in points.iter().zip(samples) {
-        for (key, ros) in [
-            ("q", "positions"),
-            ("qdot", "velocities"),
-            ("qddot", "accelerations"),
-            ("tau", "effort"),
-        ] {
-            let a: Vec<f64> = p[ros].as_vec().unwrap().iter().map(f).collect();
-            let b: Vec<f64> = s[key]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|v| v.as_f64().unwrap())
-                .collect();
-            assert_eq!(a, b, "{ros}");
-        }
-        let ns = p["time_from_start"]["sec"].as_i64().unwrap() * 1_000_000_000
-            + p["time_from_start"]["nanosec"].as_i64().unwrap();
-        assert_eq!(ns, (s["t"].as_f64().unwrap() * 1e9).round() as i64);
-    }
     let m = &y["metadata"];
     assert_eq!(m["robot_fingerprint"].as_str(), doc["robot_fingerprint"].as_str());
     assert_eq!(m["entry"].as_str(), Some("paper"));
