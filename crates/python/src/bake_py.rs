@@ -103,13 +103,34 @@ impl BakeResult {
     }
 }
 
-fn failures<'a>(statuses: impl Iterator<Item = (&'a str, &'a EntryStatus)>) -> Vec<(String, String)> {
-    statuses
-        .filter_map(|(n, s)| match s {
-            EntryStatus::Failed { reason } => Some((n.to_string(), reason.clone())),
-            EntryStatus::Solved => None,
-        })
-        .collect()
+/// The result of a finished bake of `kind` written to `path`, from its entries' names and
+/// statuses (either kind of library).
+fn result<'a>(
+    path: String,
+    kind: &str,
+    statuses: impl Iterator<Item = (&'a str, &'a EntryStatus)>,
+    reused: usize,
+    solve_time: std::time::Duration,
+) -> BakeResult {
+    let statuses: Vec<_> = statuses.collect();
+    BakeResult {
+        path,
+        kind: kind.into(),
+        entries: statuses.len(),
+        solved: statuses
+            .iter()
+            .filter(|(_, s)| **s == EntryStatus::Solved)
+            .count(),
+        failed: statuses
+            .iter()
+            .filter_map(|(n, s)| match s {
+                EntryStatus::Failed { reason } => Some((n.to_string(), reason.clone())),
+                EntryStatus::Solved => None,
+            })
+            .collect(),
+        reused,
+        solve_time: solve_time.as_secs_f64(),
+    }
 }
 
 /// The exception of a batch stopped without an exception of `progress` (Ctrl-C arrives as
@@ -148,20 +169,13 @@ pub fn bake_library(
                 let _lock = ::bake::guard::guard_files(&spec, Some(&s.robot_path), &out)?;
                 let plan = Bake::new(&s, &out).jobs(jobs).resume(resume).plan()?;
                 match plan.run(&progress.cancel.clone(), &mut progress)? {
-                    BakeEnd::Done(r) => Some(BakeResult {
+                    BakeEnd::Done(r) => Some(result(
                         path,
-                        kind: "planar3".into(),
-                        entries: r.library.entries.len(),
-                        solved: r
-                            .library
-                            .entries
-                            .iter()
-                            .filter(|e| e.status == EntryStatus::Solved)
-                            .count(),
-                        failed: failures(r.library.entries.iter().map(|e| (e.name.as_str(), &e.status))),
-                        reused: r.reused,
-                        solve_time: r.solve_time.as_secs_f64(),
-                    }),
+                        "planar3",
+                        r.library.entries.iter().map(|e| (e.name.as_str(), &e.status)),
+                        r.reused,
+                        r.solve_time,
+                    )),
                     BakeEnd::Stopped(_) => None,
                 }
             }
@@ -169,20 +183,13 @@ pub fn bake_library(
                 let _lock = ::bake::guard::guard_files(&spec, Some(&s.robot_path), &out)?;
                 let plan = JointBake::new(&s, &out).jobs(jobs).resume(resume).plan()?;
                 match plan.run(&progress.cancel.clone(), &mut progress)? {
-                    BakeEnd::Done(r) => Some(BakeResult {
+                    BakeEnd::Done(r) => Some(result(
                         path,
-                        kind: "joint".into(),
-                        entries: r.library.entries.len(),
-                        solved: r
-                            .library
-                            .entries
-                            .iter()
-                            .filter(|e| e.status == EntryStatus::Solved)
-                            .count(),
-                        failed: failures(r.library.entries.iter().map(|e| (e.name.as_str(), &e.status))),
-                        reused: r.reused,
-                        solve_time: r.solve_time.as_secs_f64(),
-                    }),
+                        "joint",
+                        r.library.entries.iter().map(|e| (e.name.as_str(), &e.status)),
+                        r.reused,
+                        r.solve_time,
+                    )),
                     BakeEnd::Stopped(_) => None,
                 }
             }
